@@ -1,0 +1,120 @@
+cmake_minimum_required(VERSION 3.16)
+project(hull_modelling)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+add_compile_options(-Wall -Wextra)
+# scripts/ holds developer scripts (setup, test, run), not package executables.
+#catkin_lint: ignore uninstalled_script
+
+find_package(catkin REQUIRED COMPONENTS
+  geometry_msgs
+  message_generation
+  rosbag
+  roscpp
+  sensor_msgs
+  std_msgs
+)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+
+add_message_files(FILES
+  DefectReport.msg
+  PingInfo.msg
+  ProjectedSonarImage.msg
+  ScaleEstimate.msg
+  SonarImageData.msg
+)
+add_service_files(FILES
+  SaveFile.srv
+)
+generate_messages(DEPENDENCIES geometry_msgs std_msgs)
+
+catkin_package(
+  INCLUDE_DIRS include
+  LIBRARIES hull_modelling_common hull_modelling_ros
+  CATKIN_DEPENDS geometry_msgs message_runtime roscpp rosbag sensor_msgs std_msgs
+  DEPENDS EIGEN3
+)
+
+# ---------------------------------------------------------------------------
+# ROS-free core: one library per module, Eigen and the standard library only.
+add_library(hull_modelling_common
+  src/common/atomic_file.cpp
+  src/common/cloud_io.cpp
+  src/common/pcd_io.cpp
+  src/common/ply_io.cpp
+  src/common/point_cloud.cpp
+  src/common/point_fields.cpp
+  src/common/progress.cpp
+  src/common/timing.cpp
+  src/common/trajectory.cpp
+)
+target_include_directories(hull_modelling_common PUBLIC include)
+target_link_libraries(hull_modelling_common PUBLIC Eigen3::Eigen)
+
+# ---------------------------------------------------------------------------
+# Conversions between core types and ROS messages.
+add_library(hull_modelling_ros
+  src/ros/point_cloud_conversions.cpp
+)
+# Targets that use ROS get the catkin headers, libraries and generated messages.
+# An optional second argument is the link scope (for targets linked by keyword).
+# The core libraries must not include ROS headers; catkin_lint asks for the
+# directory-wide include path, so the rule is kept by review, not by CMake.
+include_directories(SYSTEM ${catkin_INCLUDE_DIRS})
+function(hull_modelling_use_ros target)
+  target_link_libraries(${target} ${ARGN} ${catkin_LIBRARIES})
+  add_dependencies(${target} ${${PROJECT_NAME}_EXPORTED_TARGETS} ${catkin_EXPORTED_TARGETS})
+endfunction()
+
+target_include_directories(hull_modelling_ros PUBLIC include)
+target_link_libraries(hull_modelling_ros PUBLIC hull_modelling_common)
+hull_modelling_use_ros(hull_modelling_ros PUBLIC)
+
+# ---------------------------------------------------------------------------
+install(TARGETS hull_modelling_common hull_modelling_ros
+  ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
+)
+install(DIRECTORY include/${PROJECT_NAME}/
+  DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION}
+)
+
+# ---------------------------------------------------------------------------
+if(CATKIN_ENABLE_TESTING)
+  # Recorded sensor data shared beside the repository; tests skip when absent.
+  set(HULL_MODELLING_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data"
+      CACHE PATH "Folder of the shared sensor recordings used by tests")
+
+  # hull_modelling_add_test(NAME [ROS] SOURCES... LIBS libs...)
+  function(hull_modelling_add_test name)
+    cmake_parse_arguments(ARG "ROS" "" "SOURCES;LIBS" ${ARGN})
+    catkin_add_gtest(${name} ${ARG_SOURCES} test/test_main.cpp)
+    target_include_directories(${name} PRIVATE test)
+    target_link_libraries(${name} ${ARG_LIBS})
+    if(ARG_ROS)
+      hull_modelling_use_ros(${name})
+    endif()
+    target_compile_definitions(${name} PRIVATE
+      HULL_MODELLING_DATA_DIR="${HULL_MODELLING_DATA_DIR}")
+  endfunction()
+
+  hull_modelling_add_test(test_common
+    SOURCES
+      test/unit/common/test_atomic_file.cpp
+      test/unit/common/test_pcd_io.cpp
+      test/unit/common/test_ply_io.cpp
+      test/unit/common/test_point_fields.cpp
+      test/unit/common/test_progress_timing.cpp
+      test/unit/common/test_trajectory.cpp
+    LIBS hull_modelling_common)
+
+  hull_modelling_add_test(test_ros_conversions ROS
+    SOURCES test/unit/ros/test_point_cloud_conversions.cpp
+    LIBS hull_modelling_ros)
+endif()

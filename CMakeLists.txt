@@ -41,7 +41,70 @@ catkin_package(
 )
 
 # ---------------------------------------------------------------------------
-# ROS-free core: one library per module, Eigen and the standard library only.
+# Helpers.
+
+# The core libraries must not include ROS headers; catkin_lint asks for the
+# directory-wide include path, so that rule is kept by review, not by CMake.
+include_directories(SYSTEM ${catkin_INCLUDE_DIRS})
+
+# Targets that use ROS get the catkin libraries and the generated messages.
+# An optional second argument is the link scope (for targets linked by keyword).
+function(hull_modelling_use_ros target)
+  target_link_libraries(${target} ${ARGN} ${catkin_LIBRARIES})
+  add_dependencies(${target} ${${PROJECT_NAME}_EXPORTED_TARGETS} ${catkin_EXPORTED_TARGETS})
+endfunction()
+
+# hull_modelling_add_executable(NAME SOURCES... LIBS libs...): a node or tool,
+# linked with ROS, installed, reachable as 'scripts/run NAME'.
+function(hull_modelling_add_executable name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS})
+  hull_modelling_use_ros(${name} PRIVATE)
+  install(TARGETS ${name} RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+endfunction()
+
+# Recorded sensor data shared beside the repository; tests skip when absent.
+set(HULL_MODELLING_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data"
+    CACHE PATH "Folder of the shared sensor recordings used by tests")
+
+# hull_modelling_add_test(NAME [ROS] SOURCES... LIBS libs...): a gtest.
+function(hull_modelling_add_test name)
+  if(NOT CATKIN_ENABLE_TESTING)
+    return()
+  endif()
+  cmake_parse_arguments(ARG "ROS" "" "SOURCES;LIBS" ${ARGN})
+  catkin_add_gtest(${name} ${ARG_SOURCES} test/test_main.cpp)
+  target_include_directories(${name} PRIVATE test)
+  target_link_libraries(${name} ${ARG_LIBS})
+  if(ARG_ROS)
+    hull_modelling_use_ros(${name})
+  endif()
+  target_compile_definitions(${name} PRIVATE
+    HULL_MODELLING_DATA_DIR="${HULL_MODELLING_DATA_DIR}")
+endfunction()
+
+# hull_modelling_add_benchmark(NAME SOURCES... LIBS libs...): bench_NAME, built
+# only by the 'benchmarks' target (scripts/bench), never by a plain build.
+add_custom_target(benchmarks)
+function(hull_modelling_add_benchmark name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(bench_${name} EXCLUDE_FROM_ALL ${ARG_SOURCES})
+  target_include_directories(bench_${name} PRIVATE bench)
+  target_link_libraries(bench_${name} PRIVATE ${ARG_LIBS})
+  set_target_properties(bench_${name} PROPERTIES
+    RUNTIME_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION})
+  add_dependencies(benchmarks bench_${name})
+endfunction()
+# Fuzz targets (fuzz_NAME, clang with -fsanitize=fuzzer) are built by 'fuzzers'.
+add_custom_target(fuzzers)
+
+install(DIRECTORY include/${PROJECT_NAME}/
+  DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION}
+)
+
+# ---------------------------------------------------------------------------
+# --- module: common (ROS-free core shared by every module)
 add_library(hull_modelling_common
   src/common/atomic_file.cpp
   src/common/cloud_io.cpp
@@ -56,65 +119,37 @@ add_library(hull_modelling_common
 target_include_directories(hull_modelling_common PUBLIC include)
 target_link_libraries(hull_modelling_common PUBLIC Eigen3::Eigen)
 
-# ---------------------------------------------------------------------------
-# Conversions between core types and ROS messages.
+hull_modelling_add_test(test_common
+  SOURCES
+    test/unit/common/test_atomic_file.cpp
+    test/unit/common/test_pcd_io.cpp
+    test/unit/common/test_ply_io.cpp
+    test/unit/common/test_point_fields.cpp
+    test/unit/common/test_progress_timing.cpp
+    test/unit/common/test_trajectory.cpp
+  LIBS hull_modelling_common)
+
+hull_modelling_add_benchmark(common SOURCES bench/bench_common.cpp LIBS hull_modelling_common)
+
+# --- module: ros (conversions between core types and messages)
 add_library(hull_modelling_ros
   src/ros/point_cloud_conversions.cpp
 )
-# Targets that use ROS get the catkin headers, libraries and generated messages.
-# An optional second argument is the link scope (for targets linked by keyword).
-# The core libraries must not include ROS headers; catkin_lint asks for the
-# directory-wide include path, so the rule is kept by review, not by CMake.
-include_directories(SYSTEM ${catkin_INCLUDE_DIRS})
-function(hull_modelling_use_ros target)
-  target_link_libraries(${target} ${ARGN} ${catkin_LIBRARIES})
-  add_dependencies(${target} ${${PROJECT_NAME}_EXPORTED_TARGETS} ${catkin_EXPORTED_TARGETS})
-endfunction()
-
 target_include_directories(hull_modelling_ros PUBLIC include)
 target_link_libraries(hull_modelling_ros PUBLIC hull_modelling_common)
 hull_modelling_use_ros(hull_modelling_ros PUBLIC)
 
-# ---------------------------------------------------------------------------
+hull_modelling_add_test(test_ros_conversions ROS
+  SOURCES test/unit/ros/test_point_cloud_conversions.cpp
+  LIBS hull_modelling_ros)
+
 install(TARGETS hull_modelling_common hull_modelling_ros
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
 )
-install(DIRECTORY include/${PROJECT_NAME}/
-  DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION}
-)
 
-# ---------------------------------------------------------------------------
-if(CATKIN_ENABLE_TESTING)
-  # Recorded sensor data shared beside the repository; tests skip when absent.
-  set(HULL_MODELLING_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data"
-      CACHE PATH "Folder of the shared sensor recordings used by tests")
+# --- module: sim
 
-  # hull_modelling_add_test(NAME [ROS] SOURCES... LIBS libs...)
-  function(hull_modelling_add_test name)
-    cmake_parse_arguments(ARG "ROS" "" "SOURCES;LIBS" ${ARGN})
-    catkin_add_gtest(${name} ${ARG_SOURCES} test/test_main.cpp)
-    target_include_directories(${name} PRIVATE test)
-    target_link_libraries(${name} ${ARG_LIBS})
-    if(ARG_ROS)
-      hull_modelling_use_ros(${name})
-    endif()
-    target_compile_definitions(${name} PRIVATE
-      HULL_MODELLING_DATA_DIR="${HULL_MODELLING_DATA_DIR}")
-  endfunction()
+# --- module: leica
 
-  hull_modelling_add_test(test_common
-    SOURCES
-      test/unit/common/test_atomic_file.cpp
-      test/unit/common/test_pcd_io.cpp
-      test/unit/common/test_ply_io.cpp
-      test/unit/common/test_point_fields.cpp
-      test/unit/common/test_progress_timing.cpp
-      test/unit/common/test_trajectory.cpp
-    LIBS hull_modelling_common)
-
-  hull_modelling_add_test(test_ros_conversions ROS
-    SOURCES test/unit/ros/test_point_cloud_conversions.cpp
-    LIBS hull_modelling_ros)
-endif()

@@ -149,7 +149,29 @@ install(TARGETS hull_modelling_common hull_modelling_ros
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
 )
 
-# --- module: sim
+# --- module: sim (synthetic worlds and sensors with ground truth)
+find_package(embree 3 REQUIRED)
+find_package(apriltag REQUIRED)
+add_library(hull_modelling_sim
+  src/sim/camera.cpp
+  src/sim/ray_caster.cpp
+  src/sim/sonar.cpp
+  src/sim/world.cpp
+)
+target_include_directories(hull_modelling_sim PUBLIC include)
+target_link_libraries(hull_modelling_sim PUBLIC hull_modelling_common PRIVATE embree apriltag::apriltag)
+install(TARGETS hull_modelling_sim
+  ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+)
+
+hull_modelling_add_test(test_sim
+  SOURCES
+    test/unit/sim/test_camera.cpp
+    test/unit/sim/test_sonar.cpp
+    test/unit/sim/test_world.cpp
+  LIBS hull_modelling_sim apriltag::apriltag)
+# --- end of module: sim
 
 # --- module: leica
 

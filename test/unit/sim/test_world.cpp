@@ -1,0 +1,108 @@
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "hull_modelling/sim/ray_caster.h"
+#include "hull_modelling/sim/world.h"
+
+using namespace hull_modelling::sim;
+
+TEST(HullWorld, DimensionsAndMarker) {
+  HullWorldConfig config;
+  const World w = makeHullWorld(config);
+  EXPECT_EQ(w.name, "hull");
+  EXPECT_TRUE(w.has_water);
+  EXPECT_NO_THROW(w.structure.mesh.validate());
+  EXPECT_EQ(w.structure.materials.size(), w.structure.triangleCount());
+  // The structure box spans the hull plus propeller and rudder behind the stern.
+  const Eigen::Vector3d size = w.structure_box.sizes();
+  EXPECT_GT(size.x(), config.length);
+  EXPECT_LT(size.x(), config.length + 5.0);
+  EXPECT_NEAR(size.y(), config.beam * 1.05, 0.2);
+  // Keel to funnel top: draught + freeboard + deck house 8 m + funnel 5 m.
+  EXPECT_NEAR(size.z(), config.draught + config.freeboard + 13.0, 0.1);
+  // The marker is the origin of `hull`: 1.5 m above the waterline on starboard.
+  const Eigen::Vector3d m = w.earth_T_hull.translation();
+  EXPECT_NEAR(m.z(), config.marker_height, 0.01);
+  EXPECT_NEAR(m.y(), -0.5 * config.beam * (1 + 0.05 * 1.5 / 4.0) - 0.02, 0.01);
+  // Tag z points into the hull (+y in ship axes), tag x along the ship, y down.
+  const Eigen::Matrix3d r = w.marker.hull_T_tag.linear();
+  EXPECT_GT(r.col(2).y(), 0.99);
+  EXPECT_GT(r.col(0).x(), 0.99);
+  EXPECT_LT(r.col(1).z(), -0.99);
+}
+
+TEST(RayCaster, HitsTheHullSideAtTheAnalyticRange) {
+  const World w = makeHullWorld();
+  RayCaster caster(w);
+  // From 10 m off the marker, straight at it (in `earth`): the marker plate.
+  const Eigen::Vector3d marker = w.earth_T_hull.translation();
+  const RayHit h =
+      caster.cast(marker + Eigen::Vector3d(0, -10, 0), Eigen::Vector3d(0, 1, 0), 0.0, 100.0);
+  ASSERT_TRUE(h.hit);
+  EXPECT_EQ(h.material, Material::kMarker);
+  EXPECT_NEAR(h.distance, 10.0, 1e-4);
+  EXPECT_TRUE(h.on_structure);
+  EXPECT_NEAR(h.local_point.norm(), 0.0, 1e-4);
+  EXPECT_LT(h.normal.y(), -0.99);
+  // 0.6 m forward of the plate: the shell, 2 cm further (the sides are straight there).
+  const RayHit s =
+      caster.cast(marker + Eigen::Vector3d(0.6, -10, 0), Eigen::Vector3d(0, 1, 0), 0.0, 100.0);
+  ASSERT_TRUE(s.hit);
+  EXPECT_EQ(s.material, Material::kHull);
+  EXPECT_NEAR(s.distance, 10.02, 0.005);
+}
+
+TEST(RayCaster, FollowsTheStructurePoseAndStopsAtWater) {
+  const World w = makeHullWorld();
+  RayCaster caster(w);
+  const Eigen::Vector3d marker = w.earth_T_hull.translation();
+  // Raise the ship by 0.3 m: the ray 0.6 m above the marker now hits the plate's top half.
+  Eigen::Isometry3d raised = w.earth_T_hull;
+  raised.translation().z() += 0.3;
+  caster.setState(raised, 0.3);
+  const RayHit h =
+      caster.cast(marker + Eigen::Vector3d(0, -10, 0.2), Eigen::Vector3d(0, 1, 0), 0.0, 100.0);
+  ASSERT_TRUE(h.hit);
+  EXPECT_EQ(h.material, Material::kMarker);
+  EXPECT_NEAR(h.local_point.z(), -0.1, 1e-4);
+  // Straight down from 5 m above the water beside the ship: water at 0.3 m.
+  const Eigen::Vector3d above(0, -20, 5.0);
+  const RayHit water = caster.cast(above, Eigen::Vector3d(0, 0, -1), 0.0, 100.0, WaterMode::kStop);
+  ASSERT_TRUE(water.hit);
+  EXPECT_EQ(water.material, Material::kWater);
+  EXPECT_NEAR(water.distance, 4.7, 1e-9);
+  // Ignoring the water, the ray reaches the seabed 12 m below still water.
+  const RayHit bed = caster.cast(above, Eigen::Vector3d(0, 0, -1), 0.0, 100.0);
+  ASSERT_TRUE(bed.hit);
+  EXPECT_EQ(bed.material, Material::kGround);
+  EXPECT_NEAR(bed.distance, 17.01, 1e-3);
+  EXPECT_FALSE(caster.cast(above, Eigen::Vector3d(0, 0, 1), 0.0, 100.0).hit);
+}
+
+TEST(TankWorld, WallAtTheRadius) {
+  TankWorldConfig config;
+  const World w = makeTankWorld(config);
+  EXPECT_FALSE(w.has_water);
+  RayCaster caster(w);
+  // Tank centre in `earth` is the origin; a horizontal ray from 30 m out at 10 m
+  // height hits the wall (a 180-gon inscribed in the circle) at 15 m radius.
+  const RayHit h = caster.cast(Eigen::Vector3d(30, 0.3, 10), Eigen::Vector3d(-1, 0, 0), 0.0, 100.0);
+  ASSERT_TRUE(h.hit);
+  EXPECT_EQ(h.material, Material::kHull);
+  const double chord_sag = config.radius * (1 - std::cos(M_PI / config.segments));
+  EXPECT_NEAR(h.distance, 30 - std::sqrt(15.0 * 15.0 - 0.09), chord_sag + 1e-3);
+  EXPECT_NEAR(w.earth_T_hull.translation().norm(), std::hypot(15.02, 1.5), 1e-9);
+}
+
+TEST(SampleSurface, DensityFollowsTheArea) {
+  const World w = makeTankWorld();
+  const double area = w.structure.area();
+  // Wall 2*pi*15*20 = 1885 m^2 plus roof and fittings.
+  EXPECT_GT(area, 2 * M_PI * 15 * 20 * 0.99);
+  const auto cloud = sampleSurface(w.structure, 0.5, 3);
+  EXPECT_NEAR(static_cast<double>(cloud.size()), area / 0.25, 2.0);
+  EXPECT_EQ(cloud.normals.size(), cloud.size());
+  const auto again = sampleSurface(w.structure, 0.5, 3);
+  EXPECT_EQ(again.points[100], cloud.points[100]);
+}

@@ -18,6 +18,7 @@ find_package(catkin REQUIRED COMPONENTS
   roscpp
   sensor_msgs
   std_msgs
+  tf2_msgs
 )
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 
@@ -36,7 +37,7 @@ generate_messages(DEPENDENCIES geometry_msgs std_msgs)
 catkin_package(
   INCLUDE_DIRS include
   LIBRARIES hull_modelling_common hull_modelling_ros
-  CATKIN_DEPENDS geometry_msgs message_runtime roscpp rosbag sensor_msgs std_msgs
+  CATKIN_DEPENDS geometry_msgs message_runtime roscpp rosbag sensor_msgs std_msgs tf2_msgs
   DEPENDS EIGEN3
 )
 
@@ -114,6 +115,7 @@ add_library(hull_modelling_common
   src/common/point_fields.cpp
   src/common/progress.cpp
   src/common/timing.cpp
+  src/common/json.cpp
   src/common/trajectory.cpp
 )
 target_include_directories(hull_modelling_common PUBLIC include)
@@ -152,14 +154,22 @@ install(TARGETS hull_modelling_common hull_modelling_ros
 # --- module: sim (synthetic worlds and sensors with ground truth)
 find_package(embree 3 REQUIRED)
 find_package(apriltag REQUIRED)
+# Debian splits image_u8 and friends out of libapriltag into libapriltag-utils.
+find_library(APRILTAG_UTILS_LIBRARY NAMES apriltag-utils)
+if(NOT APRILTAG_UTILS_LIBRARY)
+  set(APRILTAG_UTILS_LIBRARY "")
+endif()
 add_library(hull_modelling_sim
   src/sim/camera.cpp
+  src/sim/lidar.cpp
+  src/sim/motion.cpp
   src/sim/ray_caster.cpp
   src/sim/sonar.cpp
+  src/sim/survey.cpp
   src/sim/world.cpp
 )
 target_include_directories(hull_modelling_sim PUBLIC include)
-target_link_libraries(hull_modelling_sim PUBLIC hull_modelling_common PRIVATE embree apriltag::apriltag)
+target_link_libraries(hull_modelling_sim PUBLIC hull_modelling_common PRIVATE embree apriltag::apriltag ${APRILTAG_UTILS_LIBRARY})
 install(TARGETS hull_modelling_sim
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
@@ -168,10 +178,15 @@ install(TARGETS hull_modelling_sim
 hull_modelling_add_test(test_sim
   SOURCES
     test/unit/sim/test_camera.cpp
+    test/unit/sim/test_lidar.cpp
+    test/unit/sim/test_motion.cpp
     test/unit/sim/test_sonar.cpp
     test/unit/sim/test_world.cpp
-  LIBS hull_modelling_sim apriltag::apriltag)
+  LIBS hull_modelling_sim apriltag::apriltag ${APRILTAG_UTILS_LIBRARY})
+find_package(CLI11 REQUIRED)
+hull_modelling_add_executable(simulate_survey
+  SOURCES src/tools/simulate_survey.cpp
+  LIBS hull_modelling_sim hull_modelling_ros CLI11::CLI11)
 # --- end of module: sim
 
 # --- module: leica
-

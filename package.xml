@@ -21,7 +21,11 @@
   <depend>std_msgs</depend>
   <depend>geometry_msgs</depend>
   <depend>sensor_msgs</depend>
+  <depend>tf2_msgs</depend>
   <depend>eigen</depend>
+  <depend>embree</depend>
+  <depend>apriltag</depend>
+  <depend>cli11</depend>
 
   <test_depend>rostest</test_depend>
   <test_depend>gtest</test_depend>

@@ -9,6 +9,11 @@
 namespace hull_modelling {
 namespace sim {
 
+namespace {
+// Side flare above the waterline: the half-breadth grows by 5 % up to the deck.
+constexpr double kHullFlare = 0.05;
+}  // namespace
+
 const char* materialName(Material m) {
   switch (m) {
     case Material::kHull:
@@ -200,20 +205,21 @@ Eigen::Isometry3d addMarkerPlate(MeshBuilder* b, const Eigen::Vector3d& centre,
 
 }  // namespace
 
+double hullHalfBreadth(const HullWorldConfig& c, double x, double z) {
+  const double fx = std::max(0.0, 1.0 - std::pow(std::abs(2.0 * x / c.length), c.fullness));
+  const double gz = z < 0 ? std::max(0.0, 1.0 - std::pow(std::abs(z / c.draught), 3.0))
+                          : 1.0 + kHullFlare * std::min(z, c.freeboard) / c.freeboard;
+  return 0.5 * c.beam * fx * gz;
+}
+
 World makeHullWorld(const HullWorldConfig& c) {
   World world;
   world.name = "hull";
   world.has_water = true;
   world.water_level = 0.0;
   const double L = c.length, B = c.beam, T = c.draught, F = c.freeboard;
-  const double flare = 0.05;
-  // Half-breadth of the hull at (x, z) in ship coordinates (z = 0 at the waterline).
-  auto halfBreadth = [&](double x, double z) {
-    const double fx = std::max(0.0, 1.0 - std::pow(std::abs(2.0 * x / L), c.fullness));
-    const double gz =
-        z < 0 ? std::max(0.0, 1.0 - std::pow(std::abs(z / T), 3.0)) : 1.0 + flare * z / F;
-    return 0.5 * B * fx * gz;
-  };
+  const double flare = kHullFlare;
+  auto halfBreadth = [&](double x, double z) { return hullHalfBreadth(c, x, z); };
 
   // Everything of the ship is first built in ship coordinates, then shifted so
   // that the marker centre is the origin of `hull`.

@@ -95,6 +95,9 @@ struct TankWorldConfig {
 };
 
 World makeHullWorld(const HullWorldConfig& config = HullWorldConfig());
+/// Half-breadth of the shell (m) at x from midships and z above the waterline,
+/// in ship axes; 0 beyond the ends and below the keel.
+double hullHalfBreadth(const HullWorldConfig& config, double x, double z);
 World makeTankWorld(const TankWorldConfig& config = TankWorldConfig());
 
 /// Slow tide and wave-induced motion of a floating structure.

@@ -1,0 +1,90 @@
+#pragma once
+
+// A complete simulated inspection: the world, the robots' missions, their sensors
+// and odometry, run in time order and handed to a sink (the simulate_survey tool
+// writes them into a bag).
+
+#include <cstdint>
+#include <functional>
+#include <string>
+
+#include <Eigen/Geometry>
+
+#include "hull_modelling/common/point_cloud.h"
+#include "hull_modelling/sim/lidar.h"
+#include "hull_modelling/sim/motion.h"
+#include "hull_modelling/sim/world.h"
+
+namespace hull_modelling {
+namespace sim {
+
+struct RobotConfig {
+  std::string name;  ///< frame prefix: <name>/odom, <name>/base_link, ...
+  DriftConfig drift;
+  double odometry_rate = 50.0;  ///< Hz, odom -> base_link and ground truth
+};
+
+struct SurveyConfig {
+  std::string world = "hull";    ///< hull | tank
+  std::string scenario = "mav";  ///< mav | auv
+  double duration = 0.0;         ///< s of simulated time; 0 = the whole mission
+  uint32_t seed = 1;
+  double start_time = 1000.0;  ///< stamp of the first message, s
+
+  HullWorldConfig hull;
+  TankWorldConfig tank;
+  VesselMotionConfig motion;
+  MissionConfig mission;
+  LidarConfig lidar;
+
+  RobotConfig mav{"mav", DriftConfig(), 50.0};
+  RobotConfig auv{"auv", DriftConfig(), 50.0};
+  /// Sensor mounting on each robot (base_link_T_sensor).
+  Eigen::Isometry3d mav_T_lidar = Eigen::Isometry3d(Eigen::Translation3d(0.0, 0.0, 0.12));
+};
+
+/// base_link_T_camera_optical for a camera looking along the body's +x.
+Eigen::Isometry3d forwardOpticalMount(const Eigen::Vector3d& position);
+
+/// Receives the survey's data in time order. Stamps are absolute seconds.
+class SurveySink {
+ public:
+  virtual ~SurveySink() = default;
+  /// A sweep from `robot`'s LiDAR (frame <robot>/os_sensor), stamped at its start.
+  virtual void lidarSweep(const std::string& robot, const common::PointCloud& sweep) = 0;
+  /// The robot's own (drifting) odometry, odom_T_base.
+  virtual void odometry(const std::string& robot, double stamp,
+                        const Eigen::Isometry3d& odom_T_base) = 0;
+  /// The true pose hull_T_base.
+  virtual void groundTruth(const std::string& robot, double stamp,
+                           const Eigen::Isometry3d& hull_T_base) = 0;
+};
+
+/// Runs the scenario. `progress(done, total)` is called with simulated seconds.
+/// Throws std::invalid_argument for a configuration that cannot be simulated.
+class SurveySimulator {
+ public:
+  explicit SurveySimulator(const SurveyConfig& config);
+  ~SurveySimulator();
+
+  const World& world() const { return world_; }
+  const SurveyConfig& config() const { return config_; }
+  double startTime() const { return config_.start_time; }
+  double endTime() const { return end_; }
+  /// The trajectory of the scenario's robot in `earth`.
+  const WaypointTrajectory& trajectory() const { return trajectory_; }
+  /// earth_T_odom of the robot (its start pose, levelled).
+  const Eigen::Isometry3d& earthTOdom() const { return earth_T_odom_; }
+
+  void run(SurveySink& sink, const std::function<void(double, double)>& progress = nullptr);
+
+ private:
+  SurveyConfig config_;
+  World world_;
+  WaypointTrajectory trajectory_;
+  Eigen::Isometry3d earth_T_odom_ = Eigen::Isometry3d::Identity();
+  double end_ = 0.0;
+};
+
+}  // namespace sim
+}  // namespace hull_modelling

@@ -1,0 +1,98 @@
+#include "hull_modelling/sim/survey.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+#include "hull_modelling/sim/ray_caster.h"
+
+namespace hull_modelling {
+namespace sim {
+
+Eigen::Isometry3d forwardOpticalMount(const Eigen::Vector3d& position) {
+  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
+  // Optical axes in the body frame: x right = -y, y down = -z, z forward = +x.
+  t.linear() << 0, 0, 1, -1, 0, 0, 0, -1, 0;
+  t.translation() = position;
+  return t;
+}
+
+SurveySimulator::SurveySimulator(const SurveyConfig& config) : config_(config) {
+  if (config.world == "hull") {
+    world_ = makeHullWorld(config.hull);
+  } else if (config.world == "tank") {
+    world_ = makeTankWorld(config.tank);
+  } else {
+    throw std::invalid_argument("unknown world '" + config.world + "' (expected hull or tank)");
+  }
+  if (config.scenario == "mav") {
+    trajectory_ = mavMission(world_, config.hull, config.tank, config.mission, config.start_time);
+  } else if (config.scenario == "auv") {
+    trajectory_ = auvMission(world_, config.hull, config.mission, config.start_time);
+  } else {
+    throw std::invalid_argument("unknown scenario '" + config.scenario + "' (expected mav or auv)");
+  }
+  if (config.duration < 0 || !std::isfinite(config.duration)) {
+    throw std::invalid_argument("duration must be a non-negative number of seconds");
+  }
+  end_ = config.duration > 0 ? std::min(trajectory_.endTime(), config.start_time + config.duration)
+                             : trajectory_.endTime();
+  // The odometry frame starts at the robot's first pose, levelled.
+  const Eigen::Isometry3d start = trajectory_.state(config.start_time).pose;
+  const Eigen::Matrix3d r = start.linear();
+  earth_T_odom_ = Eigen::Isometry3d::Identity();
+  earth_T_odom_.linear() =
+      Eigen::AngleAxisd(std::atan2(r(1, 0), r(0, 0)), Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  earth_T_odom_.translation() = start.translation();
+}
+
+SurveySimulator::~SurveySimulator() = default;
+
+void SurveySimulator::run(SurveySink& sink, const std::function<void(double, double)>& progress) {
+  const SurveyConfig& c = config_;
+  const RobotConfig& robot = c.scenario == "mav" ? c.mav : c.auv;
+  const double t0 = c.start_time;
+  RayCaster caster(world_);
+  const DriftModel drift(robot.drift, t0, end_, c.seed * 7919u + 11u);
+  const bool lidar_on = c.scenario == "mav";
+  LidarSimulator lidar(caster, c.lidar);
+
+  auto bodyPose = [&](double t) { return trajectory_.state(t).pose; };
+  const double sweep_period = 1.0 / c.lidar.rate;
+  const double odom_period = 1.0 / robot.odometry_rate;
+  // Event streams, each with its next stamp; the earliest goes first.
+  double next_sweep = lidar_on ? t0 : std::numeric_limits<double>::infinity();
+  double next_odom = t0;
+  uint32_t sweep_index = 0;
+  const double eps = 1e-9;
+  while (true) {
+    const double t = std::min(next_sweep, next_odom);
+    if (t > end_ + eps) break;
+    if (next_odom <= next_sweep) {
+      const Eigen::Isometry3d earth_T_base = bodyPose(t);
+      const Eigen::Isometry3d hull_T_base =
+          earthTHull(world_, c.motion, t).inverse() * earth_T_base;
+      sink.groundTruth(robot.name, t, hull_T_base);
+      sink.odometry(robot.name, t, drift.at(t) * earth_T_odom_.inverse() * earth_T_base);
+      next_odom = t0 + std::round((t - t0) / odom_period + 1.0) * odom_period;
+    } else {
+      // The whole sweep must lie within the survey.
+      if (t + sweep_period <= end_ + eps) {
+        const double mid = t + 0.5 * sweep_period;
+        caster.setState(earthTHull(world_, c.motion, mid), waterLevel(world_, c.motion, mid));
+        common::PointCloud sweep = lidar.sweep(
+            t, [&](double s) { return bodyPose(s) * c.mav_T_lidar; },
+            c.seed * 1000003u + sweep_index);
+        sweep.frame_id = robot.name + "/os_sensor";
+        sink.lidarSweep(robot.name, sweep);
+      }
+      ++sweep_index;
+      next_sweep = t0 + sweep_index * sweep_period;
+    }
+    if (progress) progress(t - t0, end_ - t0);
+  }
+}
+
+}  // namespace sim
+}  // namespace hull_modelling

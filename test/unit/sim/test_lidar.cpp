@@ -1,0 +1,174 @@
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "hull_modelling/sim/lidar.h"
+#include "hull_modelling/sim/ray_caster.h"
+
+using namespace hull_modelling::sim;
+
+namespace {
+
+// A world whose structure is one large vertical wall at x = 10 in `hull` = `earth`.
+World wallWorld() {
+  World w;
+  w.name = "wall";
+  auto& v = w.structure.mesh.vertices;
+  v.push_back({10, -100, -100});
+  v.push_back({10, 100, -100});
+  v.push_back({10, 100, 100});
+  v.push_back({10, -100, 100});
+  w.structure.mesh.triangles = {{0, 1, 2}, {0, 2, 3}};
+  w.structure.materials = {Material::kHull, Material::kHull};
+  return w;
+}
+
+LidarConfig exactConfig() {
+  LidarConfig c;
+  c.rows = 65;  // row 32 is horizontal
+  c.columns = 1024;
+  c.range_noise = 0.0;
+  c.range_noise_per_m = 0.0;
+  c.dropout = 0.0;
+  c.min_signal = 0.0;
+  c.max_incidence = M_PI / 2;
+  return c;
+}
+
+}  // namespace
+
+TEST(Lidar, ColumnAndRowGeometryFollowOusterRos) {
+  LidarConfig c;
+  EXPECT_NEAR(lidarColumnAzimuth(c, 0), M_PI, 1e-12);
+  EXPECT_NEAR(lidarColumnAzimuth(c, 512), 0.0, 1e-12);  // faces +x
+  EXPECT_NEAR(lidarColumnAzimuth(c, 256), M_PI / 2, 1e-12);
+  EXPECT_NEAR(lidarRowElevation(c, 0), 22.5 * M_PI / 180, 1e-6);
+  EXPECT_NEAR(lidarRowElevation(c, 63), -22.5 * M_PI / 180, 1e-6);
+}
+
+TEST(Lidar, RangesToAPlaneMatchTheAnalyticRanges) {
+  const World w = wallWorld();
+  RayCaster caster(w);
+  const LidarConfig c = exactConfig();
+  LidarSimulator lidar(caster, c);
+  const auto cloud = lidar.sweep(
+      5.0, [](double) { return Eigen::Isometry3d::Identity(); }, 1);
+  ASSERT_EQ(cloud.width, 1024u);
+  ASSERT_EQ(cloud.height, 65u);
+  EXPECT_DOUBLE_EQ(cloud.stamp, 5.0);
+  size_t checked = 0;
+  for (int r = 0; r < c.rows; ++r) {
+    for (int col = 0; col < c.columns; ++col) {
+      const size_t i = r * c.columns + col;
+      EXPECT_EQ(cloud.ring[i], r);
+      EXPECT_NEAR(cloud.time[i], 0.1 * col / 1024.0, 1e-9);
+      const double az = lidarColumnAzimuth(c, col), el = lidarRowElevation(c, r);
+      const double dx = std::cos(el) * std::cos(az);
+      if (dx <= 0.1) {  // looking away from the wall or past 100 m
+        EXPECT_FALSE(cloud.isValid(i));
+        continue;
+      }
+      const double expected = 10.0 / dx;
+      if (expected > c.range_max) continue;
+      ASSERT_TRUE(cloud.isValid(i)) << r << " " << col;
+      EXPECT_NEAR(cloud.points[i].norm(), expected, 2e-4 * expected);
+      EXPECT_NEAR(cloud.points[i].x(), 10.0, 2e-3);
+      EXPECT_NEAR(cloud.range_mm[i], expected * 1000.0, 1.0);
+      ++checked;
+    }
+  }
+  EXPECT_GT(checked, 20000u);
+  // Straight ahead: exactly 10 m.
+  EXPECT_NEAR(cloud.points[32 * 1024 + 512].x(), 10.0, 1e-5);
+}
+
+TEST(Lidar, RangesToACylinderMatchTheAnalyticRanges) {
+  TankWorldConfig tank;
+  tank.segments = 720;  // chord error 15 * (1 - cos(0.25 deg)) = 0.14 mm
+  const World w = makeTankWorld(tank);
+  RayCaster caster(w);
+  const LidarConfig c = exactConfig();
+  LidarSimulator lidar(caster, c);
+  const Eigen::Vector3d o(30, 2, 10);
+  const auto cloud = lidar.sweep(
+      0.0, [&](double) { return Eigen::Isometry3d(Eigen::Translation3d(o)); }, 1);
+  size_t checked = 0;
+  const int r = 32;  // horizontal beam
+  for (int col = 0; col < c.columns; ++col) {
+    const double az = lidarColumnAzimuth(c, col);
+    const Eigen::Vector2d d(std::cos(az), std::sin(az));
+    // |o + t d| = R in the horizontal plane.
+    const double b = o.head<2>().dot(d);
+    const double disc = b * b - (o.head<2>().squaredNorm() - 15.0 * 15.0);
+    if (disc < 1.0) continue;  // misses or grazes the wall
+    const double t = -b - std::sqrt(disc);
+    if (t <= 0) continue;
+    const size_t i = r * c.columns + col;
+    ASSERT_TRUE(cloud.isValid(i)) << col;
+    EXPECT_NEAR(cloud.points[i].norm(), t, 0.005) << col;
+    ++checked;
+  }
+  EXPECT_GT(checked, 50u);
+}
+
+TEST(Lidar, EachColumnIsMeasuredFromThePoseAtItsFiringTime) {
+  const World w = wallWorld();
+  RayCaster caster(w);
+  const LidarConfig c = exactConfig();
+  LidarSimulator lidar(caster, c);
+  // Moving towards the wall at 1.5 m/s.
+  const auto pose = [](double t) {
+    return Eigen::Isometry3d(Eigen::Translation3d(1.5 * (t - 2.0), 0, 0));
+  };
+  const auto cloud = lidar.sweep(2.0, pose, 1);
+  // Column 512 (facing the wall) fires 50 ms into the sweep, 7.5 cm closer.
+  EXPECT_NEAR(cloud.points[32 * 1024 + 512].x(), 10.0 - 0.075, 1e-4);
+  EXPECT_NEAR(cloud.time[32 * 1024 + 512], 0.05, 1e-9);
+}
+
+TEST(Lidar, NoiseDropoutsAndSeeds) {
+  const World w = wallWorld();
+  RayCaster caster(w);
+  LidarConfig c = exactConfig();
+  c.range_noise = 0.02;
+  c.dropout = 0.1;
+  LidarSimulator lidar(caster, c);
+  const auto identity = [](double) { return Eigen::Isometry3d::Identity(); };
+  const auto a = lidar.sweep(0.0, identity, 7);
+  const auto b = lidar.sweep(0.0, identity, 7);
+  const auto other = lidar.sweep(0.0, identity, 8);
+  double sum2 = 0;
+  size_t n = 0, lost = 0, candidates = 0, differ = 0;
+  for (size_t i = 0; i < a.size(); ++i) {
+    EXPECT_EQ(a.range_mm[i], b.range_mm[i]);
+    differ += a.range_mm[i] != other.range_mm[i];
+    const int row = i / 1024, col = i % 1024;
+    const double dx = std::cos(lidarRowElevation(c, row)) * std::cos(lidarColumnAzimuth(c, col));
+    if (dx < 0.3) continue;
+    ++candidates;
+    if (!a.isValid(i)) {
+      ++lost;
+      continue;
+    }
+    const double e = a.points[i].norm() - 10.0 / dx;
+    sum2 += e * e;
+    ++n;
+  }
+  EXPECT_NEAR(std::sqrt(sum2 / n), 0.02, 0.002);
+  EXPECT_NEAR(static_cast<double>(lost) / candidates, 0.1, 0.02);
+  EXPECT_GT(differ, 1000u);
+}
+
+TEST(Lidar, WaterGivesNoReturn) {
+  const World w = makeHullWorld();
+  RayCaster caster(w);
+  LidarConfig c = exactConfig();
+  LidarSimulator lidar(caster, c);
+  // 3 m above open water, 53 m from the ship: beams 5.6 deg or more below the
+  // horizon reach the water within 30 m and are lost.
+  const auto cloud = lidar.sweep(
+      0.0, [](double) { return Eigen::Isometry3d(Eigen::Translation3d(0, -60, 3)); }, 1);
+  for (int r = 40; r < c.rows; ++r) {
+    for (int col = 0; col < 1024; col += 64) EXPECT_FALSE(cloud.isValid(r * 1024 + col));
+  }
+}

@@ -184,9 +184,25 @@ hull_modelling_add_test(test_sim
     test/unit/sim/test_world.cpp
   LIBS hull_modelling_sim apriltag::apriltag ${APRILTAG_UTILS_LIBRARY})
 find_package(CLI11 REQUIRED)
+add_library(hull_modelling_sim_ros src/ros/survey_writer.cpp)
+target_link_libraries(hull_modelling_sim_ros PUBLIC hull_modelling_sim hull_modelling_ros)
+hull_modelling_use_ros(hull_modelling_sim_ros PUBLIC)
+install(TARGETS hull_modelling_sim_ros
+  ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+)
 hull_modelling_add_executable(simulate_survey
   SOURCES src/tools/simulate_survey.cpp
-  LIBS hull_modelling_sim hull_modelling_ros CLI11::CLI11)
+  LIBS hull_modelling_sim_ros CLI11::CLI11)
+hull_modelling_add_test(test_simulate_survey ROS
+  SOURCES test/integration/test_simulate_survey.cpp
+  LIBS hull_modelling_sim_ros)
+if(TARGET test_simulate_survey)
+  target_compile_definitions(test_simulate_survey PRIVATE
+    SIMULATE_SURVEY_EXE="$<TARGET_FILE:simulate_survey>")
+  add_dependencies(test_simulate_survey simulate_survey)
+endif()
+hull_modelling_add_benchmark(sim SOURCES bench/bench_sim.cpp LIBS hull_modelling_sim_ros)
 # --- end of module: sim
 
 # --- module: leica

@@ -120,19 +120,35 @@ Trajectory readTum(const std::string& path) {
   return trajectory;
 }
 
+namespace {
+
+// Fixed nine decimals (nanometres, nanoradians) without trailing zeros; -0 as 0.
+std::string formatFixed(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), "%.9f", v + 0.0);
+  std::string s(buf);
+  s.erase(s.find_last_not_of('0') + 1);
+  if (s.back() == '.') s.pop_back();
+  return s == "-0" ? "0" : s;
+}
+
+}  // namespace
+
 void writeTum(const std::string& path, const Trajectory& trajectory) {
   writeFileAtomically(
       path,
       [&](std::ostream& out) {
         out << "# timestamp tx ty tz qx qy qz qw\n";
-        char buf[256];
+        char stamp[64];
         for (const StampedPose& p : trajectory.poses()) {
           const Eigen::Quaterniond q = p.rotation.normalized();
-          // Adding 0.0 prints -0 as 0.
-          std::snprintf(buf, sizeof(buf), "%.9f %.9g %.9g %.9g %.9g %.9g %.9g %.9g\n", p.stamp,
-                        p.translation.x() + 0.0, p.translation.y() + 0.0, p.translation.z() + 0.0,
-                        q.x() + 0.0, q.y() + 0.0, q.z() + 0.0, q.w() + 0.0);
-          out << buf;
+          std::snprintf(stamp, sizeof(stamp), "%.9f", p.stamp);
+          out << stamp;
+          for (double v : {p.translation.x(), p.translation.y(), p.translation.z(), q.x(), q.y(),
+                           q.z(), q.w()}) {
+            out << ' ' << formatFixed(v);
+          }
+          out << '\n';
         }
       },
       /*binary=*/false);

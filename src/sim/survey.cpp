@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <stdexcept>
 
 #include "hull_modelling/sim/ray_caster.h"
@@ -14,6 +15,14 @@ Eigen::Isometry3d forwardOpticalMount(const Eigen::Vector3d& position) {
   Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
   // Optical axes in the body frame: x right = -y, y down = -z, z forward = +x.
   t.linear() << 0, 0, 1, -1, 0, 0, 0, -1, 0;
+  t.translation() = position;
+  return t;
+}
+
+Eigen::Isometry3d SurveyConfig::sonarMount(const Eigen::Vector3d& position) {
+  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
+  // Sonar axes in the body frame: x up = +z, y right = -y, z forward = +x.
+  t.linear() << 0, 0, 1, 0, -1, 0, 1, 0, 0;
   t.translation() = position;
   return t;
 }
@@ -57,6 +66,9 @@ void SurveySimulator::run(SurveySink& sink, const std::function<void(double, dou
   const DriftModel drift(robot.drift, t0, end_, c.seed * 7919u + 11u);
   const bool lidar_on = c.scenario == "mav";
   LidarSimulator lidar(caster, c.lidar);
+  const bool sonar_on = c.scenario == "auv";
+  std::unique_ptr<SonarSimulator> sonar;
+  if (sonar_on) sonar = std::make_unique<SonarSimulator>(caster, c.sonar);
 
   auto bodyPose = [&](double t) { return trajectory_.state(t).pose; };
   const double sweep_period = 1.0 / c.lidar.rate;
@@ -64,12 +76,21 @@ void SurveySimulator::run(SurveySink& sink, const std::function<void(double, dou
   // Event streams, each with its next stamp; the earliest goes first.
   double next_sweep = lidar_on ? t0 : std::numeric_limits<double>::infinity();
   double next_odom = t0;
-  uint32_t sweep_index = 0;
+  const double ping_period = 1.0 / c.sonar.rate;
+  double next_ping = sonar_on ? t0 : std::numeric_limits<double>::infinity();
+  uint32_t sweep_index = 0, ping_index = 0;
   const double eps = 1e-9;
   while (true) {
-    const double t = std::min(next_sweep, next_odom);
+    const double t = std::min({next_sweep, next_odom, next_ping});
     if (t > end_ + eps) break;
-    if (next_odom <= next_sweep) {
+    if (next_ping <= next_odom && next_ping <= next_sweep) {
+      caster.setState(earthTHull(world_, c.motion, t), waterLevel(world_, c.motion, t));
+      const SonarPing ping =
+          sonar->ping(bodyPose(t) * c.auv_T_sonar, c.seed * 2000003u + ping_index);
+      sink.sonarPing(robot.name, t, ping);
+      ++ping_index;
+      next_ping = t0 + ping_index * ping_period;
+    } else if (next_odom <= next_sweep) {
       const Eigen::Isometry3d earth_T_base = bodyPose(t);
       const Eigen::Isometry3d hull_T_base =
           earthTHull(world_, c.motion, t).inverse() * earth_T_base;

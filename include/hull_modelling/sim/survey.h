@@ -13,6 +13,7 @@
 #include "hull_modelling/common/point_cloud.h"
 #include "hull_modelling/sim/lidar.h"
 #include "hull_modelling/sim/motion.h"
+#include "hull_modelling/sim/sonar.h"
 #include "hull_modelling/sim/world.h"
 
 namespace hull_modelling {
@@ -41,6 +42,13 @@ struct SurveyConfig {
   RobotConfig auv{"auv", DriftConfig(), 50.0};
   /// Sensor mounting on each robot (base_link_T_sensor).
   Eigen::Isometry3d mav_T_lidar = Eigen::Isometry3d(Eigen::Translation3d(0.0, 0.0, 0.12));
+
+  SonarConfig sonar;
+  Eigen::Isometry3d auv_T_sonar = sonarMount(Eigen::Vector3d(0.45, 0.0, 0.0));
+
+  /// base_link_T_sonar for a sonar looking along the body's +x (sonar axes: z
+  /// forward, x up, y right).
+  static Eigen::Isometry3d sonarMount(const Eigen::Vector3d& position);
 };
 
 /// base_link_T_camera_optical for a camera looking along the body's +x.
@@ -58,6 +66,12 @@ class SurveySink {
   /// The true pose hull_T_base.
   virtual void groundTruth(const std::string& robot, double stamp,
                            const Eigen::Isometry3d& hull_T_base) = 0;
+  /// A ping of `robot`'s sonar (frame <robot>/sonar).
+  virtual void sonarPing(const std::string& robot, double stamp, const SonarPing& ping) {
+    (void)robot;
+    (void)stamp;
+    (void)ping;
+  }
 };
 
 /// Runs the scenario. `progress(done, total)` is called with simulated seconds.

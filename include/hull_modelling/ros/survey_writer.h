@@ -1,0 +1,36 @@
+#pragma once
+
+// Writes a simulated survey as a ROS bag plus its ground-truth folder.
+
+#include <string>
+
+#include "hull_modelling/sim/survey.h"
+
+namespace hull_modelling {
+namespace conversions {
+
+struct SurveyWriteOptions {
+  double cloud_spacing = 0.05;  ///< ground-truth cloud spacing, m
+  bool quiet = false;           ///< no progress on stderr
+};
+
+struct SurveyWriteResult {
+  std::string bag_path;
+  double simulated_seconds = 0.0;
+  size_t sweeps = 0;
+  size_t pings = 0;
+  size_t poses = 0;
+};
+
+/// Runs the scenario and writes OUT/<scenario>.bag (time-ordered: /tf_static,
+/// /tf with <robot>/odom -> <robot>/base_link, /<robot>/ground_truth/pose in
+/// `hull`, /ouster/points for the MAV, /<robot>/sonar/image for the AUV) and
+/// OUT/ground_truth/ (mesh.ply, cloud.ply,
+/// <robot>.tum in `hull`, <robot>_odom.tum, extrinsics.json, parameters.json).
+/// Every file is written under a temporary name and renamed when complete.
+/// Throws std::exception with the reason on failure.
+SurveyWriteResult writeSurvey(const sim::SurveyConfig& config, const std::string& out_dir,
+                              const SurveyWriteOptions& options = SurveyWriteOptions());
+
+}  // namespace conversions
+}  // namespace hull_modelling

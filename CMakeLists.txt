@@ -117,6 +117,7 @@ add_library(hull_modelling_common
   src/common/timing.cpp
   src/common/json.cpp
   src/common/trajectory.cpp
+  src/common/trajectory_eval.cpp
 )
 target_include_directories(hull_modelling_common PUBLIC include)
 target_link_libraries(hull_modelling_common PUBLIC Eigen3::Eigen)
@@ -205,4 +206,6 @@ endif()
 hull_modelling_add_benchmark(sim SOURCES bench/bench_sim.cpp LIBS hull_modelling_sim_ros)
 # --- end of module: sim
 
+
 # --- module: leica
+

@@ -6,6 +6,8 @@
 #include <geometry_msgs/PoseStamped.h>
 #include <hull_modelling/ProjectedSonarImage.h>
 #include <rosbag/bag.h>
+#include <sensor_msgs/CameraInfo.h>
+#include <sensor_msgs/Image.h>
 #include <tf2_msgs/TFMessage.h>
 
 #include "hull_modelling/common/atomic_file.h"
@@ -118,13 +120,58 @@ class BagSink : public sim::SurveySink {
     ++pings_;
   }
 
+  void cameraImage(const std::string& robot, double stamp, const sim::CameraImage& image) override {
+    sensor_msgs::Image msg;
+    msg.header.stamp.fromSec(stamp);
+    msg.header.frame_id = robot + "/camera_optical";
+    msg.width = image.width;
+    msg.height = image.height;
+    msg.encoding = image.encoding;
+    msg.step = image.step;
+    msg.is_bigendian = 0;
+    msg.data = image.data;
+    bag_->write("/" + robot + "/camera/image_raw", msg.header.stamp, msg);
+    sensor_msgs::CameraInfo info = camera_info_;
+    info.header = msg.header;
+    bag_->write("/" + robot + "/camera/camera_info", msg.header.stamp, info);
+    ++images_;
+  }
+
+  sensor_msgs::CameraInfo camera_info_;
   size_t sweeps_ = 0;
   size_t pings_ = 0;
+  size_t images_ = 0;
   common::Trajectory truth_, odom_;
 
  private:
   rosbag::Bag* bag_;
 };
+
+sensor_msgs::CameraInfo cameraInfo(const sim::CameraConfig& camera) {
+  const sim::CameraIntrinsics in = camera.intrinsics();
+  sensor_msgs::CameraInfo info;
+  info.width = in.width;
+  info.height = in.height;
+  info.distortion_model = in.distortion_model;
+  info.D = in.d;
+  for (int i = 0; i < 9; ++i) info.K[i] = in.k[i];
+  for (int i = 0; i < 9; ++i) info.R[i] = in.r[i];
+  for (int i = 0; i < 12; ++i) info.P[i] = in.p[i];
+  return info;
+}
+
+JsonObject intrinsicsJson(const sim::CameraConfig& camera) {
+  const sim::CameraIntrinsics in = camera.intrinsics();
+  return JsonObject()
+      .add("width", in.width)
+      .add("height", in.height)
+      .add("encoding", camera.encoding)
+      .add("distortion_model", in.distortion_model)
+      .add("D", in.d)
+      .add("K", std::vector<double>(in.k.begin(), in.k.end()))
+      .add("P", std::vector<double>(in.p.begin(), in.p.end()))
+      .add("underwater", camera.underwater);
+}
 
 void writeStatic(rosbag::Bag* bag, double stamp,
                  const std::vector<geometry_msgs::TransformStamped>& transforms) {
@@ -215,7 +262,20 @@ JsonObject parametersJson(const sim::SurveyConfig& c) {
       .add("lidar", lidar)
       .add("mav_drift", drift(c.mav.drift))
       .add("auv_drift", drift(c.auv.drift))
-      .add("odometry_rate", c.mav.odometry_rate);
+      .add("odometry_rate", c.mav.odometry_rate)
+      .add("mav_camera_rate", c.mav_camera_rate)
+      .add("auv_camera_rate", c.auv_camera_rate)
+      .add("auv_camera_offset", c.auv_camera_offset)
+      .add("sonar", JsonObject()
+                        .add("beam_count", c.sonar.beam_count)
+                        .add("horizontal_fov", c.sonar.horizontal_fov)
+                        .add("vertical_aperture", c.sonar.vertical_aperture)
+                        .add("range_min", c.sonar.range_min)
+                        .add("range_max", c.sonar.range_max)
+                        .add("range_bins", c.sonar.range_bins)
+                        .add("rate", c.sonar.rate)
+                        .add("frequency", c.sonar.frequency)
+                        .add("sound_speed", c.sonar.sound_speed));
   return out;
 }
 
@@ -249,8 +309,13 @@ SurveyWriteResult writeSurvey(const sim::SurveyConfig& config, const std::string
       statics.push_back(stampedTransform(config.start_time, robot + "/base_link", robot + "/sonar",
                                          config.auv_T_sonar));
     }
+    const bool mav = config.scenario == "mav";
+    statics.push_back(stampedTransform(config.start_time, robot + "/base_link",
+                                       robot + "/camera_optical",
+                                       mav ? config.mav_T_camera : config.auvTCamera()));
     writeStatic(&bag, config.start_time, statics);
     BagSink sink(&bag);
+    sink.camera_info_ = cameraInfo(mav ? config.mav_camera : config.auv_camera);
     result.simulated_seconds = sim.endTime() - sim.startTime();
     common::ProgressReporter progress("simulating " + config.scenario + " (s)",
                                       static_cast<size_t>(std::ceil(result.simulated_seconds)),
@@ -260,6 +325,7 @@ SurveyWriteResult writeSurvey(const sim::SurveyConfig& config, const std::string
     bag.close();
     result.sweeps = sink.sweeps_;
     result.pings = sink.pings_;
+    result.images = sink.images_;
     result.poses = sink.truth_.size();
     truth = std::move(sink.truth_);
     odom = std::move(sink.odom_);
@@ -273,8 +339,12 @@ SurveyWriteResult writeSurvey(const sim::SurveyConfig& config, const std::string
                    sim::sampleSurface(world.structure, options.cloud_spacing, config.seed));
 
   JsonObject mav, auv;
-  mav.add("base_link_T_os_sensor", poseJson(config.mav_T_lidar));
-  auv.add("base_link_T_sonar", poseJson(config.auv_T_sonar));
+  mav.add("base_link_T_os_sensor", poseJson(config.mav_T_lidar))
+      .add("base_link_T_camera_optical", poseJson(config.mav_T_camera))
+      .add("camera", intrinsicsJson(config.mav_camera));
+  auv.add("base_link_T_sonar", poseJson(config.auv_T_sonar))
+      .add("base_link_T_camera_optical", poseJson(config.auvTCamera()))
+      .add("camera", intrinsicsJson(config.auv_camera));
   JsonObject extrinsics;
   extrinsics.add("hull_T_tag", poseJson(world.marker.hull_T_tag))
       .add("marker_id", world.marker.id)

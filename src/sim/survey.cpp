@@ -27,6 +27,21 @@ Eigen::Isometry3d SurveyConfig::sonarMount(const Eigen::Vector3d& position) {
   return t;
 }
 
+CameraConfig SurveyConfig::defaultCamera(bool underwater) {
+  CameraConfig c;
+  c.encoding = underwater ? "mono8" : "rgb8";
+  c.underwater = underwater;
+  // The AUV's camera is about half a metre from the shell: a dimmer lamp keeps
+  // the texture from saturating.
+  if (underwater) c.lamp_power = 1.2;
+  c.threads = 2;
+  return c;
+}
+
+Eigen::Isometry3d SurveyConfig::auvTCamera() const {
+  return forwardOpticalMount(auv_T_sonar.translation() + Eigen::Vector3d(0, 0, auv_camera_offset));
+}
+
 SurveySimulator::SurveySimulator(const SurveyConfig& config) : config_(config) {
   if (config.world == "hull") {
     world_ = makeHullWorld(config.hull);
@@ -69,6 +84,11 @@ void SurveySimulator::run(SurveySink& sink, const std::function<void(double, dou
   const bool sonar_on = c.scenario == "auv";
   std::unique_ptr<SonarSimulator> sonar;
   if (sonar_on) sonar = std::make_unique<SonarSimulator>(caster, c.sonar);
+  const CameraConfig& camera_config = c.scenario == "mav" ? c.mav_camera : c.auv_camera;
+  const Eigen::Isometry3d base_T_camera = c.scenario == "mav" ? c.mav_T_camera : c.auvTCamera();
+  const double camera_rate = c.scenario == "mav" ? c.mav_camera_rate : c.auv_camera_rate;
+  std::unique_ptr<CameraRenderer> camera;
+  if (camera_rate > 0) camera = std::make_unique<CameraRenderer>(caster, camera_config);
 
   auto bodyPose = [&](double t) { return trajectory_.state(t).pose; };
   const double sweep_period = 1.0 / c.lidar.rate;
@@ -78,12 +98,21 @@ void SurveySimulator::run(SurveySink& sink, const std::function<void(double, dou
   double next_odom = t0;
   const double ping_period = 1.0 / c.sonar.rate;
   double next_ping = sonar_on ? t0 : std::numeric_limits<double>::infinity();
-  uint32_t sweep_index = 0, ping_index = 0;
+  const double image_period = camera ? 1.0 / camera_rate : 0.0;
+  double next_image = camera ? t0 : std::numeric_limits<double>::infinity();
+  uint32_t sweep_index = 0, ping_index = 0, image_index = 0;
   const double eps = 1e-9;
   while (true) {
-    const double t = std::min({next_sweep, next_odom, next_ping});
+    const double t = std::min({next_sweep, next_odom, next_ping, next_image});
     if (t > end_ + eps) break;
-    if (next_ping <= next_odom && next_ping <= next_sweep) {
+    if (next_image <= std::min({next_odom, next_sweep, next_ping})) {
+      caster.setState(earthTHull(world_, c.motion, t), waterLevel(world_, c.motion, t));
+      sink.cameraImage(
+          robot.name, t,
+          camera->render(bodyPose(t) * base_T_camera, c.seed * 3000017u + image_index));
+      ++image_index;
+      next_image = t0 + image_index * image_period;
+    } else if (next_ping <= next_odom && next_ping <= next_sweep) {
       caster.setState(earthTHull(world_, c.motion, t), waterLevel(world_, c.motion, t));
       const SonarPing ping =
           sonar->ping(bodyPose(t) * c.auv_T_sonar, c.seed * 2000003u + ping_index);

@@ -32,8 +32,15 @@ int main(int argc, char** argv) {
   app.add_option("--cloud-spacing", cloud_spacing, "ground-truth cloud spacing, m")
       ->check(CLI::PositiveNumber);
   app.add_option("--tide", config.motion.tide_amplitude, "tide amplitude, m");
+  app.add_option("--mav-camera-rate", config.mav_camera_rate, "MAV images per second (0: none)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--auv-camera-rate", config.auv_camera_rate, "AUV images per second (0: none)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--marker-id", config.hull.marker_id, "AprilTag id of the reference marker")
+      ->check(CLI::Range(0, 586));
   app.add_flag("--quiet", quiet, "no progress output");
   CLI11_PARSE(app, argc, argv);
+  config.tank.marker_id = config.hull.marker_id;
   try {
     std::vector<std::string> scenarios = {scenario};
     if (scenario == "all") {
@@ -47,8 +54,9 @@ int main(int argc, char** argv) {
       options.quiet = quiet;
       const auto r = hm::conversions::writeSurvey(config, out_dir, options);
       std::printf(
-          "%s: %.1f s simulated, %zu LiDAR sweeps, %zu sonar pings, %zu ground-truth poses\n",
-          r.bag_path.c_str(), r.simulated_seconds, r.sweeps, r.pings, r.poses);
+          "%s: %.1f s simulated, %zu LiDAR sweeps, %zu sonar pings, %zu images, %zu "
+          "ground-truth poses\n",
+          r.bag_path.c_str(), r.simulated_seconds, r.sweeps, r.pings, r.images, r.poses);
     }
     std::printf("ground truth in %s/ground_truth; took %.1f s\n", out_dir.c_str(), watch.seconds());
   } catch (const std::exception& e) {

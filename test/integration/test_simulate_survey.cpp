@@ -6,8 +6,12 @@
 #include <gtest/gtest.h>
 #include <rosbag/bag.h>
 #include <rosbag/view.h>
+#include <sensor_msgs/CameraInfo.h>
+#include <sensor_msgs/Image.h>
 #include <sensor_msgs/PointCloud2.h>
 #include <tf2_msgs/TFMessage.h>
+
+#include <hull_modelling/ProjectedSonarImage.h>
 
 #include "hull_modelling/common/ply_io.h"
 #include "hull_modelling/common/trajectory.h"
@@ -56,7 +60,7 @@ TEST(SimulateSurvey, BagHoldsTheSweepsTfAndGroundTruthEqualToTheTumFile) {
   ASSERT_EQ(tum.size(), r.poses);
 
   rosbag::Bag bag(r.bag_path, rosbag::bagmode::Read);
-  size_t clouds = 0, poses = 0, tfs = 0, statics = 0;
+  size_t clouds = 0, poses = 0, tfs = 0, statics = 0, images = 0;
   double last_cloud = 0;
   for (const rosbag::MessageInstance& m : rosbag::View(bag)) {
     if (const auto c = m.instantiate<sensor_msgs::PointCloud2>()) {
@@ -82,11 +86,21 @@ TEST(SimulateSurvey, BagHoldsTheSweepsTfAndGroundTruthEqualToTheTumFile) {
                                  p->pose.orientation.y, p->pose.orientation.z);
       EXPECT_NEAR(q.angularDistance(t.rotation), 0.0, 1e-7);
       ++poses;
+    } else if (const auto image = m.instantiate<sensor_msgs::Image>()) {
+      EXPECT_EQ(image->header.frame_id, "mav/camera_optical");
+      EXPECT_EQ(image->encoding, "rgb8");
+      EXPECT_EQ(image->data.size(), image->step * image->height);
+      ++images;
+    } else if (const auto info = m.instantiate<sensor_msgs::CameraInfo>()) {
+      EXPECT_EQ(info->width, 640u);
+      EXPECT_GT(info->K[0], 100.0);
     } else if (const auto tf = m.instantiate<tf2_msgs::TFMessage>()) {
       for (const auto& t : tf->transforms) {
         if (m.getTopic() == "/tf_static") {
           EXPECT_EQ(t.header.frame_id, "mav/base_link");
-          EXPECT_EQ(t.child_frame_id, "mav/os_sensor");
+          EXPECT_TRUE(t.child_frame_id == "mav/os_sensor" ||
+                      t.child_frame_id == "mav/camera_optical")
+              << t.child_frame_id;
           ++statics;
         } else {
           EXPECT_EQ(t.header.frame_id, "mav/odom");
@@ -99,7 +113,9 @@ TEST(SimulateSurvey, BagHoldsTheSweepsTfAndGroundTruthEqualToTheTumFile) {
   EXPECT_EQ(clouds, 15u);
   EXPECT_EQ(poses, tum.size());
   EXPECT_EQ(tfs, tum.size());
-  EXPECT_EQ(statics, 1u);
+  EXPECT_EQ(statics, 2u);
+  EXPECT_EQ(images, 2u);  // 1 Hz from the start
+  EXPECT_EQ(r.images, 2u);
   // The ground-truth model and the parameters are there and readable.
   const common::TriangleMesh mesh = common::readPly(dir.file("ground_truth/mesh.ply"));
   EXPECT_GT(mesh.triangles.size(), 10000u);
@@ -134,4 +150,37 @@ TEST(SimulateSurvey, ToolRejectsBadArgumentsWithANonZeroExit) {
                 dir.path()),
             0);
   EXPECT_TRUE(test::fileExists(dir.file("mav.bag")));
+}
+
+TEST(SimulateSurvey, AuvBagHoldsSonarPingsAndUnderwaterImages) {
+  TempDir dir;
+  sim::SurveyConfig c = smallSurvey(4);
+  c.scenario = "auv";
+  c.duration = 1.0;
+  const auto r = conversions::writeSurvey(c, dir.path(), quick());
+  EXPECT_EQ(r.pings, 11u);  // 10 Hz from 0 to 1 s
+  EXPECT_EQ(r.images, 6u);  // 5 Hz
+  rosbag::Bag bag(r.bag_path, rosbag::bagmode::Read);
+  size_t pings = 0, images = 0;
+  for (const rosbag::MessageInstance& m : rosbag::View(bag)) {
+    if (const auto p = m.instantiate<hull_modelling::ProjectedSonarImage>()) {
+      EXPECT_EQ(p->header.frame_id, "auv/sonar");
+      EXPECT_EQ(p->image.beam_count, 256u);
+      EXPECT_EQ(p->beam_directions.size(), 256u);
+      EXPECT_EQ(p->image.dtype, hull_modelling::SonarImageData::DTYPE_UINT8);
+      EXPECT_EQ(p->image.data.size(), p->ranges.size() * p->image.beam_count);
+      // Beam b at azimuth a points along (0, -sin a, cos a): the outer beams are
+      // mirror images, the fan is symmetric.
+      EXPECT_NEAR(p->beam_directions.front().y, -p->beam_directions.back().y, 1e-6);
+      EXPECT_NEAR(p->beam_directions.front().x, 0.0, 1e-9);
+      ++pings;
+    } else if (const auto image = m.instantiate<sensor_msgs::Image>()) {
+      EXPECT_EQ(image->encoding, "mono8");
+      EXPECT_EQ(image->header.frame_id, "auv/camera_optical");
+      ++images;
+    }
+  }
+  EXPECT_EQ(pings, r.pings);
+  EXPECT_EQ(images, r.images);
+  EXPECT_TRUE(test::fileExists(dir.file("ground_truth/auv.tum")));
 }

@@ -19,12 +19,14 @@ struct SurveyWriteResult {
   double simulated_seconds = 0.0;
   size_t sweeps = 0;
   size_t pings = 0;
+  size_t images = 0;
   size_t poses = 0;
 };
 
 /// Runs the scenario and writes OUT/<scenario>.bag (time-ordered: /tf_static,
 /// /tf with <robot>/odom -> <robot>/base_link, /<robot>/ground_truth/pose in
-/// `hull`, /ouster/points for the MAV, /<robot>/sonar/image for the AUV) and
+/// `hull`, /ouster/points for the MAV, /<robot>/sonar/image for the AUV,
+/// /<robot>/camera/image_raw and camera_info for both) and
 /// OUT/ground_truth/ (mesh.ply, cloud.ply,
 /// <robot>.tum in `hull`, <robot>_odom.tum, extrinsics.json, parameters.json).
 /// Every file is written under a temporary name and renamed when complete.

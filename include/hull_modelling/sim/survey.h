@@ -11,6 +11,7 @@
 #include <Eigen/Geometry>
 
 #include "hull_modelling/common/point_cloud.h"
+#include "hull_modelling/sim/camera.h"
 #include "hull_modelling/sim/lidar.h"
 #include "hull_modelling/sim/motion.h"
 #include "hull_modelling/sim/sonar.h"
@@ -24,6 +25,9 @@ struct RobotConfig {
   DriftConfig drift;
   double odometry_rate = 50.0;  ///< Hz, odom -> base_link and ground truth
 };
+
+/// base_link_T_camera_optical for a camera looking along the body's +x.
+Eigen::Isometry3d forwardOpticalMount(const Eigen::Vector3d& position);
 
 struct SurveyConfig {
   std::string world = "hull";    ///< hull | tank
@@ -46,13 +50,23 @@ struct SurveyConfig {
   SonarConfig sonar;
   Eigen::Isometry3d auv_T_sonar = sonarMount(Eigen::Vector3d(0.45, 0.0, 0.0));
 
+  /// Cameras: the MAV's looks ahead (the MAV faces the hull on its passes); the
+  /// AUV's sits above its sonar, aligned with it, `auv_camera_offset` higher.
+  CameraConfig mav_camera = defaultCamera(false);
+  CameraConfig auv_camera = defaultCamera(true);
+  double mav_camera_rate = 1.0;  ///< images per second
+  double auv_camera_rate = 5.0;
+  Eigen::Isometry3d mav_T_camera = forwardOpticalMount(Eigen::Vector3d(0.15, 0.0, -0.05));
+  double auv_camera_offset = 0.15;  ///< m above the sonar
+
+  static CameraConfig defaultCamera(bool underwater);
+  /// base_link_T_camera_optical of the AUV's camera.
+  Eigen::Isometry3d auvTCamera() const;
+
   /// base_link_T_sonar for a sonar looking along the body's +x (sonar axes: z
   /// forward, x up, y right).
   static Eigen::Isometry3d sonarMount(const Eigen::Vector3d& position);
 };
-
-/// base_link_T_camera_optical for a camera looking along the body's +x.
-Eigen::Isometry3d forwardOpticalMount(const Eigen::Vector3d& position);
 
 /// Receives the survey's data in time order. Stamps are absolute seconds.
 class SurveySink {
@@ -66,6 +80,12 @@ class SurveySink {
   /// The true pose hull_T_base.
   virtual void groundTruth(const std::string& robot, double stamp,
                            const Eigen::Isometry3d& hull_T_base) = 0;
+  /// An image of `robot`'s camera (frame <robot>/camera_optical).
+  virtual void cameraImage(const std::string& robot, double stamp, const CameraImage& image) {
+    (void)robot;
+    (void)stamp;
+    (void)image;
+  }
   /// A ping of `robot`'s sonar (frame <robot>/sonar).
   virtual void sonarPing(const std::string& robot, double stamp, const SonarPing& ping) {
     (void)robot;

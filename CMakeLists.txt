@@ -14,11 +14,14 @@ add_compile_options(-Wall -Wextra)
 find_package(catkin REQUIRED COMPONENTS
   geometry_msgs
   message_generation
+  nav_msgs
   rosbag
   roscpp
   sensor_msgs
   std_msgs
+  tf2_eigen
   tf2_msgs
+  tf2_ros
 )
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 
@@ -206,6 +209,30 @@ endif()
 hull_modelling_add_benchmark(sim SOURCES bench/bench_sim.cpp LIBS hull_modelling_sim_ros)
 # --- end of module: sim
 
+# --- module: odometry (LiDAR-only edge odometry)
+find_package(Ceres REQUIRED)
+add_library(hull_modelling_odometry
+  src/odometry/edge_map.cpp
+  src/odometry/features.cpp
+  src/odometry/lidar_odometry.cpp
+)
+target_include_directories(hull_modelling_odometry PUBLIC include)
+target_link_libraries(hull_modelling_odometry PUBLIC hull_modelling_common PRIVATE Ceres::ceres)
+install(TARGETS hull_modelling_odometry
+  ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+)
+hull_modelling_add_test(test_odometry
+  SOURCES
+    test/unit/odometry/test_features.cpp
+    test/unit/odometry/test_lidar_odometry.cpp
+  LIBS hull_modelling_odometry hull_modelling_sim)
+hull_modelling_add_benchmark(odometry SOURCES bench/bench_odometry.cpp
+  LIBS hull_modelling_odometry hull_modelling_sim)
+hull_modelling_add_test(test_odometry_real ROS
+  SOURCES test/unit/odometry/test_odometry_real_data.cpp
+  LIBS hull_modelling_odometry hull_modelling_ros)
+
+# --- end of module: odometry
 
 # --- module: leica
-

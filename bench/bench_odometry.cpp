@@ -1,0 +1,87 @@
+// Accuracy and speed of the LiDAR odometry on simulated 60 s MAV surveys of the
+// hull and the tank, with edges only and with edges and planar points.
+//   targets: ATE RMSE < 0.10 m and < 0.3 % of the distance flown;
+//            median time per 64x1024 sweep < 15 ms, 95th percentile < 30 ms (one core).
+
+#include <algorithm>
+#include <cstdio>
+#include <cstdlib>
+#include <memory>
+#include <vector>
+
+#include "bench_support.h"
+#include "hull_modelling/common/trajectory_eval.h"
+#include "hull_modelling/odometry/lidar_odometry.h"
+#include "hull_modelling/sim/survey.h"
+
+using namespace hull_modelling;
+
+namespace {
+
+struct Variant {
+  std::string name;
+  std::unique_ptr<odometry::LidarOdometry> odom;
+  std::vector<double> times;
+};
+
+double percentile(std::vector<double> v, double p) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, static_cast<size_t>(p * (v.size() - 1) + 0.5))];
+}
+
+class Sink : public sim::SurveySink {
+ public:
+  explicit Sink(std::vector<Variant>* variants) : variants_(variants) {}
+  void lidarSweep(const std::string&, const common::PointCloud& sweep) override {
+    for (Variant& v : *variants_) v.times.push_back(v.odom->process(sweep).seconds);
+  }
+  void odometry(const std::string&, double, const Eigen::Isometry3d&) override {}
+  void groundTruth(const std::string&, double stamp, const Eigen::Isometry3d& p) override {
+    truth.push_back(common::StampedPose::fromTransform(stamp, p));
+  }
+  common::Trajectory truth;
+
+ private:
+  std::vector<Variant>* variants_;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const double duration = argc > 1 ? std::atof(argv[1]) : 60.0;
+  bool all_met = true;
+  for (const std::string world : {"hull", "tank"}) {
+    sim::SurveyConfig config;
+    config.world = world;
+    config.scenario = "mav";
+    config.duration = duration;
+    config.mav_camera_rate = 0.0;
+    std::vector<Variant> variants;
+    for (const bool planes : {false, true}) {
+      odometry::OdometryConfig oc;
+      oc.base_T_sensor = config.mav_T_lidar;
+      oc.asynchronous_mapping = false;  // the map update is timed with the sweep (one core)
+      oc.features.planes = planes;
+      variants.push_back(Variant{
+          planes ? "edges+planes" : "edges", std::make_unique<odometry::LidarOdometry>(oc), {}});
+    }
+    Sink sink(&variants);
+    sim::SurveySimulator(config).run(sink);
+    for (Variant& v : variants) {
+      const common::TrajectoryError e =
+          common::absoluteTrajectoryError(v.odom->trajectory(), sink.truth);
+      const std::string p = "odometry." + world + "." + v.name + ".";
+      bench::info(p + "distance", e.path_length, "m");
+      const bool ate = bench::report(p + "ate_rmse", e.rmse, "m", 0.10, false);
+      const bool rel = bench::report(
+          p + "ate_percent", 100.0 * e.rmse / std::max(1e-9, e.path_length), "%", 0.3, false);
+      const bool med =
+          bench::report(p + "median_ms", 1e3 * percentile(v.times, 0.5), "ms", 15.0, false);
+      const bool p95 =
+          bench::report(p + "p95_ms", 1e3 * percentile(v.times, 0.95), "ms", 30.0, false);
+      all_met = all_met && ate && rel && med && p95;
+    }
+  }
+  return all_met ? 0 : 1;
+}

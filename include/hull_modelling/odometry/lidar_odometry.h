@@ -1,0 +1,136 @@
+#pragma once
+
+// LiDAR-only edge odometry in the manner of LiODOM: LOAM edges of each sweep are
+// registered point-to-line against a local map extracted from an unoptimised
+// global map of edges, with a constant-velocity motion prior.
+
+#include <atomic>
+#include <condition_variable>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+
+#include <Eigen/Geometry>
+
+#include "hull_modelling/common/point_cloud.h"
+#include "hull_modelling/common/trajectory.h"
+#include "hull_modelling/odometry/edge_map.h"
+#include "hull_modelling/odometry/features.h"
+
+namespace hull_modelling {
+namespace odometry {
+
+struct OdometryConfig {
+  FeatureConfig features;
+  /// base_link_T_sensor: where the LiDAR sits on the robot.
+  Eigen::Isometry3d base_T_sensor = Eigen::Isometry3d::Identity();
+
+  double map_cell_size = 10.0;     ///< m, cells of the global map hash
+  double map_voxel_size = 0.2;     ///< m, one edge point per voxel
+  double local_map_radius = 50.0;  ///< m around the robot
+  /// The local map is rebuilt after the robot moved this far (m) or turned this
+  /// much (rad) since the last rebuild, or after this many sweeps.
+  double local_map_update_distance = 1.0;
+  double local_map_update_angle = 0.2;
+  int local_map_update_sweeps = 5;
+  /// Map updates run in their own thread, so a slow update never delays the pose.
+  bool asynchronous_mapping = true;
+
+  int neighbours = 5;                   ///< k of the line (and plane) fits
+  double max_neighbour_distance = 1.0;  ///< m; farther neighbours mean no correspondence
+  double linearity = 3.0;               ///< largest / second eigenvalue of a line fit
+  double planarity = 0.1;               ///< smallest / second eigenvalue of a plane fit (at most)
+  /// Standard deviation of the neighbours across a fitted line or plane (at most)
+  /// and along its extent (at least), m.
+  double max_fit_spread = 0.05;
+  double min_fit_extent = 0.1;
+  int association_passes = 3;            ///< re-association passes per sweep
+  int solver_iterations = 8;             ///< Ceres iterations per pass
+  double correspondence_sigma = 0.05;    ///< m, expected point-to-line/plane distance
+  double robust_loss = 0.1;              ///< m, Cauchy loss scale
+  double near_range = 20.0;              ///< m; weight 1 / (1 + range / near_range)
+  double prior_translation_sigma = 0.1;  ///< m, constant-velocity prior per sweep
+  double prior_rotation_sigma = 0.02;    ///< rad
+  size_t min_edges = 40;                 ///< fewer edges: warn and follow the motion prior
+  bool deskew = true;
+  int threads = 1;  ///< Ceres threads
+};
+
+struct OdometryResult {
+  enum class Status {
+    kTracking,     ///< registered against the map
+    kFirst,        ///< first sweep: starts the map
+    kFeatureless,  ///< too few edges: the pose follows the motion prior
+    kSkipped,      ///< no usable point: nothing changed
+    kReset,        ///< time went backwards: restarted from this sweep
+  };
+  Status status = Status::kSkipped;
+  double stamp = 0.0;
+  Eigen::Isometry3d odom_T_base = Eigen::Isometry3d::Identity();
+  size_t edges = 0, planes = 0, correspondences = 0;
+  double seconds = 0.0;  ///< processing time
+  std::string message;   ///< why a sweep was skipped or featureless
+};
+
+class LidarOdometry {
+ public:
+  explicit LidarOdometry(const OdometryConfig& config);
+  ~LidarOdometry();
+  LidarOdometry(const LidarOdometry&) = delete;
+  LidarOdometry& operator=(const LidarOdometry&) = delete;
+
+  /// Estimates the pose of base_link at the sweep's stamp (its first column).
+  OdometryResult process(const common::PointCloud& sweep);
+  /// Forgets the map and the trajectory; the next sweep starts a new odom frame.
+  void reset();
+
+  const common::Trajectory& trajectory() const { return trajectory_; }
+  /// Waits until every queued map update is done (asynchronous mapping).
+  void waitForMapping();
+  /// Every edge point of the global map (odom frame).
+  std::vector<Eigen::Vector3f> mapPoints() const;
+  /// The points of the local map now used for registration.
+  std::vector<Eigen::Vector3f> localMapPoints() const;
+  /// The last sweep's edges, deskewed, in the odom frame.
+  const std::vector<Eigen::Vector3f>& lastEdges() const { return last_edges_; }
+  const OdometryConfig& config() const { return config_; }
+
+ private:
+  struct Solution;
+  struct LocalMaps {
+    std::shared_ptr<const LocalMap> edges, planes;
+  };
+  struct Job {
+    std::vector<Eigen::Vector3f> edges, planes;
+    Eigen::Vector3f centre;
+    bool rebuild = false;
+    bool replace = false;  ///< clear the maps first
+  };
+  size_t solve(const std::vector<Eigen::Vector3f>& edges,
+               const std::vector<Eigen::Vector3f>& planes, const LocalMaps& maps,
+               const Eigen::Isometry3d& prior, Eigen::Isometry3d* pose) const;
+  void runJob(const Job& job);
+  void mappingLoop();
+  LocalMaps currentLocalMaps() const;
+
+  OdometryConfig config_;
+  common::Trajectory trajectory_;
+  std::vector<Eigen::Isometry3d> sensor_poses_;  ///< odom_T_sensor per tracked sweep
+  std::vector<Eigen::Vector3f> last_edges_;
+  FeatureSet first_sweep_;  ///< raw features of the first sweep, until the second
+  Eigen::Isometry3d last_rebuild_pose_ = Eigen::Isometry3d::Identity();
+  int sweeps_since_rebuild_ = 0;
+
+  mutable std::mutex map_mutex_;  // guards the maps, local_maps_ and jobs_
+  EdgeMap edge_map_, plane_map_;
+  LocalMaps local_maps_;
+  std::vector<Job> jobs_;
+  std::condition_variable jobs_cv_;
+  bool stop_ = false;
+  bool job_running_ = false;
+  std::thread mapping_thread_;
+};
+
+}  // namespace odometry
+}  // namespace hull_modelling

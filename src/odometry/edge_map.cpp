@@ -1,0 +1,115 @@
+#include "hull_modelling/odometry/edge_map.h"
+
+#include <cmath>
+
+#include <nanoflann.hpp>
+
+namespace hull_modelling {
+namespace odometry {
+
+EdgeMap::EdgeMap(double cell_size, double voxel_size)
+    : cell_size_(cell_size), voxel_size_(voxel_size) {}
+
+uint64_t EdgeMap::key(int x, int y, int z) {
+  // 21 bits per axis, offset so that negative indices stay distinct.
+  const uint64_t m = (1u << 21) - 1;
+  return ((static_cast<uint64_t>(x + (1 << 20)) & m) << 42) |
+         ((static_cast<uint64_t>(y + (1 << 20)) & m) << 21) |
+         (static_cast<uint64_t>(z + (1 << 20)) & m);
+}
+
+void EdgeMap::insert(const std::vector<Eigen::Vector3f>& points) {
+  for (const Eigen::Vector3f& p : points) {
+    if (!p.allFinite()) continue;
+    const Eigen::Vector3f c = p / static_cast<float>(cell_size_);
+    const Eigen::Vector3f v = p / static_cast<float>(voxel_size_);
+    Cell& cell =
+        cells_[key(static_cast<int>(std::floor(c.x())), static_cast<int>(std::floor(c.y())),
+                   static_cast<int>(std::floor(c.z())))];
+    const uint64_t vk =
+        key(static_cast<int>(std::floor(v.x())), static_cast<int>(std::floor(v.y())),
+            static_cast<int>(std::floor(v.z())));
+    if (cell.voxels.emplace(vk, p).second) ++size_;
+  }
+}
+
+std::vector<Eigen::Vector3f> EdgeMap::extract(const Eigen::Vector3f& centre, double radius) const {
+  std::vector<Eigen::Vector3f> out;
+  const int reach = static_cast<int>(std::ceil(radius / cell_size_));
+  const Eigen::Vector3f c = centre / static_cast<float>(cell_size_);
+  const int cx = static_cast<int>(std::floor(c.x())), cy = static_cast<int>(std::floor(c.y())),
+            cz = static_cast<int>(std::floor(c.z()));
+  const double r2 = (radius + 0.87 * cell_size_) * (radius + 0.87 * cell_size_);
+  for (int x = cx - reach; x <= cx + reach; ++x) {
+    for (int y = cy - reach; y <= cy + reach; ++y) {
+      for (int z = cz - reach; z <= cz + reach; ++z) {
+        const Eigen::Vector3f cell_centre =
+            (Eigen::Vector3f(x, y, z) + Eigen::Vector3f::Constant(0.5f)) * cell_size_;
+        if ((cell_centre - centre).squaredNorm() > r2) continue;
+        const auto it = cells_.find(key(x, y, z));
+        if (it == cells_.end()) continue;
+        for (const auto& kv : it->second.voxels) out.push_back(kv.second);
+      }
+    }
+  }
+  return out;
+}
+
+std::vector<Eigen::Vector3f> EdgeMap::all() const {
+  std::vector<Eigen::Vector3f> out;
+  out.reserve(size_);
+  for (const auto& cell : cells_) {
+    for (const auto& kv : cell.second.voxels) out.push_back(kv.second);
+  }
+  return out;
+}
+
+void EdgeMap::clear() {
+  cells_.clear();
+  size_ = 0;
+}
+
+namespace {
+
+struct PointsAdaptor {
+  const std::vector<Eigen::Vector3f>* points;
+  size_t kdtree_get_point_count() const { return points->size(); }
+  float kdtree_get_pt(size_t i, size_t dim) const { return (*points)[i][dim]; }
+  template <class Box>
+  bool kdtree_get_bbox(Box&) const {
+    return false;
+  }
+};
+
+using KdTree =
+    nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, PointsAdaptor>,
+                                        PointsAdaptor, 3, size_t>;
+
+}  // namespace
+
+struct LocalMap::Tree {
+  PointsAdaptor adaptor;
+  KdTree index;
+  explicit Tree(const std::vector<Eigen::Vector3f>* points)
+      : adaptor{points}, index(3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(12)) {
+    index.buildIndex();
+  }
+};
+
+LocalMap::LocalMap(std::vector<Eigen::Vector3f> points) : points_(std::move(points)) {
+  if (!points_.empty()) tree_ = std::make_unique<Tree>(&points_);
+}
+
+LocalMap::~LocalMap() = default;
+
+size_t LocalMap::nearest(const Eigen::Vector3f& query, size_t k, size_t* indices,
+                         float* sq_distances) const {
+  if (!tree_) return 0;
+  nanoflann::KNNResultSet<float, size_t> result(k);
+  result.init(indices, sq_distances);
+  tree_->index.findNeighbors(result, query.data(), nanoflann::SearchParams(32, 0.0f, false));
+  return result.size();
+}
+
+}  // namespace odometry
+}  // namespace hull_modelling

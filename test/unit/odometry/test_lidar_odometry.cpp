@@ -1,0 +1,141 @@
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "hull_modelling/odometry/lidar_odometry.h"
+#include "hull_modelling/sim/lidar.h"
+#include "hull_modelling/sim/ray_caster.h"
+
+using namespace hull_modelling;
+
+namespace {
+
+odometry::OdometryConfig syncConfig() {
+  odometry::OdometryConfig c;
+  c.asynchronous_mapping = false;  // deterministic for tests
+  return c;
+}
+
+Eigen::Isometry3d pose(double x, double y, double z, double yaw) {
+  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
+  t.translation() = Eigen::Vector3d(x, y, z);
+  t.linear() = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  return t;
+}
+
+double angleOf(const Eigen::Isometry3d& t) { return Eigen::AngleAxisd(t.rotation()).angle(); }
+
+void addBox(sim::WorldPart* part, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) {
+  const int base = static_cast<int>(part->mesh.vertices.size());
+  for (int i = 0; i < 8; ++i) {
+    part->mesh.vertices.push_back(Eigen::Vector3f(
+        (i & 1) ? hi.x() : lo.x(), (i & 2) ? hi.y() : lo.y(), (i & 4) ? hi.z() : lo.z()));
+  }
+  const int faces[12][3] = {{0, 2, 3}, {0, 3, 1}, {4, 5, 7}, {4, 7, 6}, {0, 1, 5}, {0, 5, 4},
+                            {2, 6, 7}, {2, 7, 3}, {0, 4, 6}, {0, 6, 2}, {1, 3, 7}, {1, 7, 5}};
+  for (const auto& f : faces) {
+    part->mesh.triangles.emplace_back(base + f[0], base + f[1], base + f[2]);
+    part->materials.push_back(sim::Material::kHull);
+  }
+}
+
+// A 20 x 16 x 6 m hall with four pillars: every degree of freedom is observable.
+sim::World hallWorld() {
+  sim::World w;
+  w.name = "hall";
+  addBox(&w.structure, {-10, -8, -0.01}, {10, 8, 0});
+  addBox(&w.structure, {-10, -8, 0}, {-9.8, 8, 6});
+  addBox(&w.structure, {9.8, -8, 0}, {10, 8, 6});
+  addBox(&w.structure, {-10, -8, 0}, {10, -7.8, 6});
+  addBox(&w.structure, {-10, 7.8, 0}, {10, 8, 6});
+  for (int i = 0; i < 4; ++i) addBox(&w.structure, {-6.0 + 4 * i, -3, 0}, {-5.6 + 4 * i, -2.6, 6});
+  return w;
+}
+
+}  // namespace
+
+TEST(LidarOdometry, RecoversAKnownMotionBetweenTwoSimulatedSweeps) {
+  const sim::World world = hallWorld();
+  sim::RayCaster caster(world);
+  sim::LidarSimulator lidar(caster, sim::LidarConfig());
+  const Eigen::Isometry3d a = pose(1.0, 1.0, 1.5, 0.3);
+  const Eigen::Isometry3d b = a * pose(0.30, -0.20, 0.05, 2.0 * M_PI / 180);
+  odometry::LidarOdometry odom(syncConfig());
+  const auto ra = odom.process(lidar.sweep(
+      10.0, [&](double) { return a; }, 1));
+  EXPECT_EQ(ra.status, odometry::OdometryResult::Status::kFirst);
+  EXPECT_TRUE(ra.odom_T_base.isApprox(Eigen::Isometry3d::Identity()));
+  const auto rb = odom.process(lidar.sweep(
+      10.1, [&](double) { return b; }, 2));
+  ASSERT_EQ(rb.status, odometry::OdometryResult::Status::kTracking) << rb.message;
+  EXPECT_GT(rb.correspondences, 100u);
+  const Eigen::Isometry3d truth = a.inverse() * b;
+  const Eigen::Isometry3d error = truth.inverse() * rb.odom_T_base;
+  EXPECT_LT(error.translation().norm(), 0.01) << rb.odom_T_base.translation().transpose();
+  EXPECT_LT(angleOf(error), 0.1 * M_PI / 180);
+}
+
+TEST(LidarOdometry, EmptyNanAndFeaturelessSweepsAndTimeJumps) {
+  const sim::World world = sim::makeTankWorld();
+  sim::RayCaster caster(world);
+  sim::LidarSimulator lidar(caster, sim::LidarConfig());
+  odometry::LidarOdometry odom(syncConfig());
+  common::PointCloud empty;
+  empty.stamp = 1.0;
+  EXPECT_EQ(odom.process(empty).status, odometry::OdometryResult::Status::kSkipped);
+  common::PointCloud nans = lidar.sweep(
+      1.0, [](double) { return pose(24, 6, 3, 2.8); }, 1);
+  for (auto& p : nans.points) p.setConstant(NAN);
+  const auto rn = odom.process(nans);
+  EXPECT_EQ(rn.status, odometry::OdometryResult::Status::kSkipped);
+  EXPECT_FALSE(rn.message.empty());
+  EXPECT_TRUE(odom.trajectory().empty());
+
+  // Three sweeps moving at 1 m/s along x, then one with almost no edges.
+  for (int k = 0; k < 3; ++k) {
+    const auto r = odom.process(lidar.sweep(
+        2.0 + 0.1 * k, [&](double) { return pose(24.0 + 0.1 * k, 6, 3, 2.8); }, 10 + k));
+    EXPECT_NE(r.status, odometry::OdometryResult::Status::kSkipped);
+  }
+  common::PointCloud sparse = lidar.sweep(
+      2.3, [](double) { return pose(24.3, 6, 3, 2.8); }, 20);
+  for (size_t i = 0; i < sparse.size(); ++i) {
+    if (sparse.ring[i] != 30) sparse.points[i].setConstant(NAN);
+  }
+  const auto rf = odom.process(sparse);
+  EXPECT_EQ(rf.status, odometry::OdometryResult::Status::kFeatureless);
+  // It follows the constant-velocity prior: 0.1 m further along the same line.
+  const auto& poses = odom.trajectory().poses();
+  ASSERT_EQ(poses.size(), 4u);
+  EXPECT_NEAR((poses[3].translation - poses[2].translation).norm(),
+              (poses[2].translation - poses[1].translation).norm(), 1e-6);
+
+  // A bag that loops: time goes back, the odometry restarts.
+  const auto rr = odom.process(lidar.sweep(
+      2.0, [](double) { return pose(24, 6, 3, 2.8); }, 30));
+  EXPECT_EQ(rr.status, odometry::OdometryResult::Status::kReset);
+  EXPECT_EQ(odom.trajectory().size(), 1u);
+}
+
+TEST(LidarOdometry, AsynchronousMappingGivesTheSameKindOfResult) {
+  const sim::World world = hallWorld();
+  sim::RayCaster caster(world);
+  sim::LidarSimulator lidar(caster, sim::LidarConfig());
+  odometry::OdometryConfig c;
+  c.asynchronous_mapping = true;
+  odometry::LidarOdometry odom(c);
+  // Moving at 0.5 m/s during and between the sweeps.
+  for (int k = 0; k < 10; ++k) {
+    odom.process(lidar.sweep(
+        5.0 + 0.1 * k, [&](double t) { return pose(1.0 + 0.5 * (t - 5.0), 1, 1.5, 0.3); }, k));
+  }
+  odom.waitForMapping();
+  const Eigen::Vector3d moved = odom.trajectory().poses().back().translation;
+  const Eigen::Vector3d truth =
+      pose(1, 1, 1.5, 0.3).linear().transpose() * Eigen::Vector3d(0.45, 0, 0);
+  // The first two sweeps cannot be deskewed (no velocity yet) and are smeared by
+  // up to 5 cm; the map they start keeps part of that.
+  EXPECT_LT((moved - truth).norm(), 0.05);
+  EXPECT_GT(odom.mapPoints().size(), 500u);
+  EXPECT_GT(odom.localMapPoints().size(), 500u);
+}

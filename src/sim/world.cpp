@@ -293,6 +293,30 @@ World makeHullWorld(const HullWorldConfig& c) {
   }
   b.box({xp - 3.0, -0.15, -0.95 * T}, {xp - 1.2, 0.15, -0.1 * T}, Material::kAppendage);
 
+  // Deck fittings: railings along both deck edges, hatch coamings, a foremast.
+  for (int side : {1, -1}) {
+    const double x_start = -0.5 * L + 3.0, x_end = 0.5 * L - 3.0;
+    const int posts = static_cast<int>((x_end - x_start) / 2.0);
+    for (int k = 0; k <= posts; ++k) {
+      const double x = x_start + (x_end - x_start) * k / posts;
+      const double y = side * (halfBreadth(x, F) - 0.15);
+      b.box({x - 0.03, y - 0.03, F - 0.01}, {x + 0.03, y + 0.03, F + 1.0}, Material::kDeck);
+      if (k == posts) continue;
+      const double xn = x_start + (x_end - x_start) * (k + 1) / posts;
+      const double yn = side * (halfBreadth(xn, F) - 0.15);
+      Eigen::Isometry3d rail = Eigen::Isometry3d::Identity();
+      rail.translation() = Eigen::Vector3d(x, y, F + 1.0);
+      rail.rotate(Eigen::AngleAxisd(std::atan2(yn - y, xn - x), Eigen::Vector3d::UnitZ()));
+      b.box({0.0, -0.025, -0.05}, {std::hypot(xn - x, yn - y), 0.025, 0.0}, Material::kDeck, rail);
+    }
+  }
+  for (double xc : {-0.05 * L, 0.12 * L, 0.29 * L}) {
+    const double half = 0.3 * halfBreadth(xc + 4.0, F);
+    b.box({xc - 4.0, -half, F - 0.01}, {xc + 4.0, half, F + 1.2}, Material::kDeck);
+  }
+  b.cylinder({0.42 * L, 0.0, F - 0.01}, Eigen::Vector3d::UnitZ(), 0.3, 10.0, 16,
+             Material::kSuperstructure);
+
   // The marker on the starboard side.
   const double xm = c.marker_x, zm = c.marker_height;
   const double ym = -halfBreadth(xm, zm);
@@ -328,6 +352,28 @@ World makeHullWorld(const HullWorldConfig& c) {
                                -c.water_depth - 0.01);
       },
       4, 4, Material::kGround);
+  // Quay furniture: bollards at the edge, light poles, a warehouse and two cranes.
+  const double top = c.quay_height;
+  for (double x = x0 + 5.0; x < x1 - 4.0; x += 10.0) {
+    s.cylinder({x, y_face + 1.0, top - 0.01}, Eigen::Vector3d::UnitZ(), 0.25, 0.7, 12,
+               Material::kQuay);
+  }
+  for (double x = x0 + 12.0; x < x1 - 4.0; x += 25.0) {
+    s.cylinder({x, y_face + 8.0, top - 0.01}, Eigen::Vector3d::UnitZ(), 0.12, 10.0, 8,
+               Material::kQuay);
+  }
+  s.box({-0.4 * L, y_face + 18.0, top - 0.01}, {0.3 * L, y_face + 36.0, top + 12.0},
+        Material::kQuay);
+  for (double xc : {-0.25 * L, 0.2 * L}) {
+    for (double dx : {-4.0, 4.0}) {
+      for (double dy : {3.0, 13.0}) {
+        s.box({xc + dx - 0.5, y_face + dy - 0.5, top - 0.01},
+              {xc + dx + 0.5, y_face + dy + 0.5, top + 25.0}, Material::kQuay);
+      }
+    }
+    s.box({xc - 5.0, y_face - 25.0, top + 25.0}, {xc + 5.0, y_face + 16.0, top + 27.0},
+          Material::kQuay);
+  }
   return world;
 }
 
@@ -367,6 +413,21 @@ World makeTankWorld(const TankWorldConfig& c) {
     const Eigen::Vector3d dir(std::cos(phi), std::sin(phi), 0);
     b.cylinder(Eigen::Vector3d(0, 0, 0.8) + (R - 0.1) * dir, dir, 0.3, 12.0, 20, Material::kPipe);
   }
+  // Handrail posts and rail around the roof edge.
+  const int posts = static_cast<int>(2.0 * M_PI * R / 2.0);
+  for (int k = 0; k < posts; ++k) {
+    const double phi = 2.0 * M_PI * k / posts, phn = 2.0 * M_PI * (k + 1) / posts;
+    const Eigen::Vector3d p((R - 0.2) * std::cos(phi), (R - 0.2) * std::sin(phi), H);
+    const Eigen::Vector3d q((R - 0.2) * std::cos(phn), (R - 0.2) * std::sin(phn), H);
+    b.box({p.x() - 0.03, p.y() - 0.03, H - 0.01}, {p.x() + 0.03, p.y() + 0.03, H + 1.1},
+          Material::kStair);
+    Eigen::Isometry3d rail = Eigen::Isometry3d::Identity();
+    rail.translation() = p + Eigen::Vector3d(0, 0, 1.1);
+    rail.rotate(
+        Eigen::AngleAxisd(std::atan2(q.y() - p.y(), q.x() - p.x()), Eigen::Vector3d::UnitZ()));
+    b.box({0.0, -0.025, -0.05}, {(q - p).norm(), 0.025, 0.0}, Material::kStair, rail);
+  }
+
   // Marker on the wall.
   const double a = c.marker_azimuth;
   const Eigen::Vector3d outward(std::cos(a), std::sin(a), 0);
@@ -383,9 +444,29 @@ World makeTankWorld(const TankWorldConfig& c) {
   MeshBuilder s(&world.surroundings);
   s.surface(
       [&](double u, double v) -> Eigen::Vector3d {
-        return Eigen::Vector3d(-60 + 120 * u, -60 + 120 * v, 0.0);
+        return Eigen::Vector3d(-80 + 160 * u, -80 + 160 * v, 0.0);
       },
       8, 8, Material::kGround);
+  // Surroundings: a bund wall with an opening, a neighbouring tank and a pipe rack.
+  const double bund = R + 18.0;
+  for (int k = 0; k < 72; ++k) {
+    if (k == 0 || k == 71) continue;  // the opening faces +x, where the MAV takes off
+    const double phi = 2.0 * M_PI * k / 72, phn = 2.0 * M_PI * (k + 1) / 72;
+    const Eigen::Vector3d p(bund * std::cos(phi), bund * std::sin(phi), 0.0);
+    const Eigen::Vector3d q(bund * std::cos(phn), bund * std::sin(phn), 0.0);
+    Eigen::Isometry3d wall = Eigen::Isometry3d::Identity();
+    wall.translation() = p;
+    wall.rotate(
+        Eigen::AngleAxisd(std::atan2(q.y() - p.y(), q.x() - p.x()), Eigen::Vector3d::UnitZ()));
+    s.box({0.0, -0.15, -0.01}, {(q - p).norm(), 0.15, 1.5}, Material::kQuay, wall);
+  }
+  s.cylinder({-20.0, 58.0, -0.01}, Eigen::Vector3d::UnitZ(), 12.0, 16.0, 96, Material::kHull);
+  for (double x = -30.0; x <= 30.0; x += 6.0) {
+    s.box({x - 0.2, -R - 24.2, -0.01}, {x + 0.2, -R - 23.8, 5.0}, Material::kPipe);
+  }
+  for (double z : {4.0, 4.8}) {
+    s.cylinder({-30.0, -R - 24.0, z}, Eigen::Vector3d::UnitX(), 0.25, 60.0, 12, Material::kPipe);
+  }
   return world;
 }
 

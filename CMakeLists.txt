@@ -22,8 +22,13 @@ find_package(catkin REQUIRED COMPONENTS
   tf2_eigen
   tf2_msgs
   tf2_ros
+  visualization_msgs
 )
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(CLI11 REQUIRED)
+if(CATKIN_ENABLE_TESTING)
+  find_package(rostest REQUIRED)
+endif()
 
 add_message_files(FILES
   DefectReport.msg
@@ -40,7 +45,8 @@ generate_messages(DEPENDENCIES geometry_msgs std_msgs)
 catkin_package(
   INCLUDE_DIRS include
   LIBRARIES hull_modelling_common hull_modelling_ros
-  CATKIN_DEPENDS geometry_msgs message_runtime roscpp rosbag sensor_msgs std_msgs tf2_msgs
+  CATKIN_DEPENDS geometry_msgs message_runtime nav_msgs roscpp rosbag sensor_msgs std_msgs
+    tf2_eigen tf2_msgs tf2_ros visualization_msgs
   DEPENDS EIGEN3
 )
 
@@ -187,7 +193,6 @@ hull_modelling_add_test(test_sim
     test/unit/sim/test_sonar.cpp
     test/unit/sim/test_world.cpp
   LIBS hull_modelling_sim apriltag::apriltag ${APRILTAG_UTILS_LIBRARY})
-find_package(CLI11 REQUIRED)
 add_library(hull_modelling_sim_ros src/ros/survey_writer.cpp)
 target_link_libraries(hull_modelling_sim_ros PUBLIC hull_modelling_sim hull_modelling_ros)
 hull_modelling_use_ros(hull_modelling_sim_ros PUBLIC)
@@ -233,6 +238,120 @@ hull_modelling_add_test(test_odometry_real ROS
   SOURCES test/unit/odometry/test_odometry_real_data.cpp
   LIBS hull_modelling_odometry hull_modelling_ros)
 
+# lidar_odometry node, offline_model tool and their tests.
+hull_modelling_add_executable(lidar_odometry
+  SOURCES src/nodes/lidar_odometry_node.cpp
+  LIBS hull_modelling_odometry hull_modelling_ros)
+hull_modelling_add_executable(offline_model
+  SOURCES src/tools/offline_model.cpp
+  LIBS hull_modelling_odometry hull_modelling_ros CLI11::CLI11)
+hull_modelling_add_test(test_offline_model ROS
+  SOURCES test/integration/test_offline_model.cpp
+  LIBS hull_modelling_sim_ros)
+if(TARGET test_offline_model)
+  target_compile_definitions(test_offline_model PRIVATE
+    OFFLINE_MODEL_EXE="$<TARGET_FILE:offline_model>")
+  add_dependencies(test_offline_model offline_model)
+endif()
+if(CATKIN_ENABLE_TESTING)
+  add_rostest_gtest(test_lidar_odometry_node test/integration/lidar_odometry.test
+    test/integration/test_lidar_odometry_node.cpp)
+  target_include_directories(test_lidar_odometry_node PRIVATE test)
+  target_compile_definitions(test_lidar_odometry_node PRIVATE
+    HULL_MODELLING_DATA_DIR="${HULL_MODELLING_DATA_DIR}")
+  target_link_libraries(test_lidar_odometry_node hull_modelling_sim hull_modelling_ros)
+  hull_modelling_use_ros(test_lidar_odometry_node)
+  add_dependencies(test_lidar_odometry_node lidar_odometry)
+endif()
 # --- end of module: odometry
 
 # --- module: leica
+find_package(tinyxml2 REQUIRED)
+find_package(Threads REQUIRED)
+add_library(hull_modelling_leica
+  src/leica/conversion.cpp
+  src/leica/export.cpp
+  src/leica/export_reader.cpp
+  src/leica/export_writer.cpp
+  src/leica/mapped_file.cpp
+  src/leica/sdb.cpp
+)
+target_include_directories(hull_modelling_leica PUBLIC include)
+target_link_libraries(hull_modelling_leica
+  PUBLIC hull_modelling_common PRIVATE tinyxml2::tinyxml2 Threads::Threads)
+
+hull_modelling_add_test(test_leica
+  SOURCES
+    test/unit/leica/test_conversion.cpp
+    test/unit/leica/test_export.cpp
+    test/unit/leica/test_fuzz_leica.cpp
+    test/unit/leica/test_leica_export_tool.cpp
+    test/unit/leica/test_sdb.cpp
+    fuzz/fuzz_leica.cpp
+  LIBS hull_modelling_leica)
+
+hull_modelling_add_executable(leica_export
+  SOURCES src/tools/leica_export.cpp
+  LIBS hull_modelling_leica CLI11::CLI11)
+if(TARGET test_leica)
+  add_dependencies(test_leica leica_export)
+  target_compile_definitions(test_leica PRIVATE
+    LEICA_EXPORT_EXE="$<TARGET_FILE:leica_export>"
+    LEICA_FUZZ_CORPUS="${PROJECT_SOURCE_DIR}/fuzz/corpus/leica"
+    LEICA_FUZZ_EXE="${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION}/fuzz_leica")
+endif()
+
+# fuzz_leica: libFuzzer over the SDB and XML readers, compiled by clang with
+# -fsanitize=fuzzer,address,undefined; built only by the 'fuzzers' target, which
+# also seeds the corpus folder that scripts/bench --fuzz uses.
+find_program(HULL_MODELLING_CLANGXX NAMES clang++ clang++-14)
+if(HULL_MODELLING_CLANGXX)
+  set(leica_fuzz_sources
+    fuzz/fuzz_leica.cpp
+    src/common/atomic_file.cpp
+    src/common/point_cloud.cpp
+    src/leica/conversion.cpp
+    src/leica/export.cpp
+    src/leica/export_reader.cpp
+    src/leica/export_writer.cpp
+    src/leica/mapped_file.cpp
+    src/leica/sdb.cpp
+  )
+  list(TRANSFORM leica_fuzz_sources PREPEND "${PROJECT_SOURCE_DIR}/")
+  file(GLOB leica_fuzz_headers "${PROJECT_SOURCE_DIR}/include/hull_modelling/leica/*.h"
+    "${PROJECT_SOURCE_DIR}/src/leica/*.h")
+  set(leica_fuzz_exe "${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION}/fuzz_leica")
+  add_custom_command(OUTPUT "${leica_fuzz_exe}"
+    COMMAND "${HULL_MODELLING_CLANGXX}" -std=c++17 -O1 -g -fno-omit-frame-pointer
+      -fsanitize=fuzzer,address,undefined "-I${PROJECT_SOURCE_DIR}/include"
+      -isystem "${EIGEN3_INCLUDE_DIRS}" ${leica_fuzz_sources} -ltinyxml2 -pthread
+      -o "${leica_fuzz_exe}"
+    COMMAND "${CMAKE_COMMAND}" -E make_directory "${CMAKE_BINARY_DIR}/fuzz_corpus/leica"
+    COMMAND "${CMAKE_COMMAND}" -E copy_directory "${PROJECT_SOURCE_DIR}/fuzz/corpus/leica"
+      "${CMAKE_BINARY_DIR}/fuzz_corpus/leica"
+    DEPENDS ${leica_fuzz_sources} ${leica_fuzz_headers}
+    COMMENT "Building the libFuzzer target fuzz_leica with clang"
+    VERBATIM)
+  add_custom_target(fuzz_leica DEPENDS "${leica_fuzz_exe}")
+  add_dependencies(fuzzers fuzz_leica)
+endif()
+
+hull_modelling_add_executable(leica_publisher
+  SOURCES src/nodes/leica_publisher_node.cpp
+  LIBS hull_modelling_leica hull_modelling_ros)
+if(CATKIN_ENABLE_TESTING)
+  add_rostest_gtest(test_leica_publisher test/unit/leica/leica_publisher.test
+    test/unit/leica/test_leica_publisher.cpp)
+  target_link_libraries(test_leica_publisher hull_modelling_ros)
+  hull_modelling_use_ros(test_leica_publisher)
+  add_dependencies(test_leica_publisher leica_publisher)
+endif()
+
+hull_modelling_add_benchmark(leica SOURCES bench/bench_leica.cpp LIBS hull_modelling_leica)
+
+install(TARGETS hull_modelling_leica
+  ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
+)
+

@@ -22,10 +22,16 @@
   <depend>geometry_msgs</depend>
   <depend>sensor_msgs</depend>
   <depend>tf2_msgs</depend>
+  <depend>tf2_ros</depend>
+  <depend>tf2_eigen</depend>
+  <depend>nav_msgs</depend>
+  <depend>visualization_msgs</depend>
   <depend>eigen</depend>
   <depend>embree</depend>
   <depend>apriltag</depend>
   <depend>cli11</depend>
+  <depend>tinyxml2</depend>
+  <depend>ceres-solver</depend>
 
   <test_depend>rostest</test_depend>
   <test_depend>gtest</test_depend>

@@ -11,8 +11,8 @@ namespace hull_modelling {
 namespace bench {
 
 /// Prints a measurement against its target; returns whether the target is met.
-inline bool report(const std::string& name, double value, const std::string& unit,
-                   double target, bool higher_is_better) {
+inline bool report(const std::string& name, double value, const std::string& unit, double target,
+                   bool higher_is_better) {
   const bool met = higher_is_better ? value >= target : value <= target;
   std::printf("BENCH %s %.6g %s target %s %.6g %s\n", name.c_str(), value, unit.c_str(),
               higher_is_better ? ">=" : "<=", target, met ? "met" : "missed");

@@ -9,6 +9,7 @@
 #include <iterator>
 #include <sstream>
 
+#include "hull_modelling/common/atomic_file.h"
 #include "hull_modelling/common/error.h"
 #include "hull_modelling/common/point_fields.h"
 
@@ -230,6 +231,45 @@ PointCloud readPcd(const std::string& path) {
   }
   return decodePoints(layout, data, total, static_cast<uint32_t>(width),
                       static_cast<uint32_t>(height), static_cast<size_t>(width) * step, path);
+}
+
+void writePcd(const std::string& path, const PointCloud& cloud) {
+  const PointLayout layout = layoutFor(cloud);
+  const std::vector<uint8_t> data = encodePoints(cloud, layout);
+  std::vector<PointField> fields = layout.fields;
+  std::sort(fields.begin(), fields.end(),
+            [](const PointField& a, const PointField& b) { return a.offset < b.offset; });
+  std::ostringstream names, sizes, types, counts;
+  uint32_t offset = 0;
+  auto add = [&](const std::string& name, size_t size, char type, uint32_t count) {
+    names << ' ' << name;
+    sizes << ' ' << size;
+    types << ' ' << type;
+    counts << ' ' << count;
+  };
+  for (const PointField& f : fields) {
+    if (f.offset > offset) add("_", 1, 'U', f.offset - offset);  // padding bytes
+    const char type =
+        isFloatType(f.type) ? 'F'
+        : (f.type == FieldType::kInt8 || f.type == FieldType::kInt16 || f.type == FieldType::kInt32)
+            ? 'I'
+            : 'U';
+    add(f.name, fieldTypeSize(f.type), type, f.count);
+    offset = f.offset + static_cast<uint32_t>(fieldTypeSize(f.type) * f.count);
+  }
+  if (layout.point_step > offset) add("_", 1, 'U', layout.point_step - offset);
+  std::ostringstream header;
+  header << "# .PCD v0.7 - Point Cloud Data file format\n"
+         << "VERSION 0.7\n"
+         << "FIELDS" << names.str() << "\nSIZE" << sizes.str() << "\nTYPE" << types.str()
+         << "\nCOUNT" << counts.str() << "\nWIDTH " << cloud.width << "\nHEIGHT " << cloud.height
+         << "\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS " << cloud.size() << "\nDATA binary\n";
+  const std::string text = header.str();
+  writeFileAtomically(path, [&](std::ostream& out) {
+    out.write(text.data(), static_cast<std::streamsize>(text.size()));
+    out.write(reinterpret_cast<const char*>(data.data()),
+              static_cast<std::streamsize>(data.size()));
+  });
 }
 
 }  // namespace common

@@ -3,10 +3,12 @@
 #include <algorithm>
 #include <cstring>
 #include <sstream>
+#include <thread>
 
 #include "hull_modelling/common/atomic_file.h"
 #include "hull_modelling/common/error.h"
 #include "mapped_file.h"
+#include "parallel.h"
 
 namespace hull_modelling {
 namespace leica {
@@ -49,8 +51,8 @@ size_t sdbRecordBytes(SdbLayout layout) {
 bool sdbHasColour(SdbLayout layout) { return sdbRecordBytes(layout) > kBaseRecordBytes; }
 
 std::string toString(SdbLayout layout) {
-  std::string s = std::to_string(sdbHeaderBytes(layout)) + "+" +
-                  std::to_string(sdbRecordBytes(layout));
+  std::string s =
+      std::to_string(sdbHeaderBytes(layout)) + "+" + std::to_string(sdbRecordBytes(layout));
   if (sdbHasColour(layout)) s += " rgb";
   return s;
 }
@@ -159,6 +161,39 @@ SdbLayout chooseSdbLayout(uint64_t file_size, std::optional<bool> colour,
   return matching.front();
 }
 
+namespace {
+
+// Decodes records [begin, end) of the data after the header into `out`, which
+// is already sized; returns whether a coordinate is NaN or infinite.
+template <bool kColour>
+bool decodeRange(const uint8_t* records, size_t step, size_t begin, size_t end, ScanPoints* out) {
+  const uint8_t* p = records + begin * step;
+  float* xyz = out->xyz.empty() ? nullptr : out->xyz.front().data();
+  uint16_t* intensity = out->intensity.data();
+  uint16_t* snr = out->snr.data();
+  uint16_t* h_index = out->h_index.data();
+  uint16_t* v_index = out->v_index.data();
+  common::Rgb* colors = out->colors.data();
+  uint32_t non_finite = 0;
+  // Branch-free: a bad coordinate is only noted here and located by the caller.
+  for (size_t i = begin; i < end; ++i, p += step) {
+    uint32_t c[3];
+    std::memcpy(c, p, 12);
+    std::memcpy(xyz + 3 * i, c, 12);
+    non_finite |= ((c[0] & kExponentMask) == kExponentMask) |
+                  ((c[1] & kExponentMask) == kExponentMask) |
+                  ((c[2] & kExponentMask) == kExponentMask);
+    std::memcpy(intensity + i, p + 12, 2);
+    std::memcpy(snr + i, p + 14, 2);
+    std::memcpy(h_index + i, p + 16, 2);
+    std::memcpy(v_index + i, p + 18, 2);
+    if (kColour) std::memcpy(colors + i, p + 20, 3);
+  }
+  return non_finite != 0;
+}
+
+}  // namespace
+
 ScanPoints decodeSdb(const uint8_t* data, size_t size, SdbLayout layout, const std::string& name) {
   const size_t header = sdbHeaderBytes(layout);
   const size_t step = sdbRecordBytes(layout);
@@ -169,45 +204,31 @@ ScanPoints decodeSdb(const uint8_t* data, size_t size, SdbLayout layout, const s
   }
   const size_t n = (size - header) / step;
   const bool colour = sdbHasColour(layout);
+  const uint8_t* records = data + header;
   ScanPoints out;
-  out.resize(n, colour);
-  const uint8_t* p = data + header;
-  float* xyz = out.xyz.empty() ? nullptr : out.xyz.front().data();
-  uint16_t* intensity = out.intensity.data();
-  uint16_t* snr = out.snr.data();
-  uint16_t* h_index = out.h_index.data();
-  uint16_t* v_index = out.v_index.data();
-  uint32_t non_finite = 0;
-  // Branch-free loops: a bad coordinate is only noted here and located below.
-  if (colour) {
-    common::Rgb* colors = out.colors.data();
-    for (size_t i = 0; i < n; ++i, p += step) {
-      uint32_t c[3];
-      std::memcpy(c, p, 12);
-      std::memcpy(xyz + 3 * i, c, 12);
-      non_finite |= ((c[0] & kExponentMask) == kExponentMask) |
-                    ((c[1] & kExponentMask) == kExponentMask) |
-                    ((c[2] & kExponentMask) == kExponentMask);
-      std::memcpy(intensity + i, p + 12, 2);
-      std::memcpy(snr + i, p + 14, 2);
-      std::memcpy(h_index + i, p + 16, 2);
-      std::memcpy(v_index + i, p + 18, 2);
-      std::memcpy(&colors[i], p + 20, 3);
-    }
+  const size_t threads = threadsFor(n);
+  auto sizeRest = [&] {
+    sizeForOutput(&out.intensity, n);
+    sizeForOutput(&out.snr, n);
+    sizeForOutput(&out.h_index, n);
+    sizeForOutput(&out.v_index, n);
+    if (colour) sizeForOutput(&out.colors, n);
+  };
+  if (threads == 1) {
+    sizeForOutput(&out.xyz, n);
+    sizeRest();
   } else {
-    for (size_t i = 0; i < n; ++i, p += step) {
-      uint32_t c[3];
-      std::memcpy(c, p, 12);
-      std::memcpy(xyz + 3 * i, c, 12);
-      non_finite |= ((c[0] & kExponentMask) == kExponentMask) |
-                    ((c[1] & kExponentMask) == kExponentMask) |
-                    ((c[2] & kExponentMask) == kExponentMask);
-      std::memcpy(intensity + i, p + 12, 2);
-      std::memcpy(snr + i, p + 14, 2);
-      std::memcpy(h_index + i, p + 16, 2);
-      std::memcpy(v_index + i, p + 18, 2);
-    }
+    // The positions are about half of the output: allocate them beside the rest.
+    std::thread positions([&] { sizeForOutput(&out.xyz, n); });
+    sizeRest();
+    positions.join();
   }
+  std::vector<char> bad(threads, 0);
+  parallelRanges(n, threads, [&](size_t begin, size_t end, size_t t) {
+    bad[t] = colour ? decodeRange<true>(records, step, begin, end, &out)
+                    : decodeRange<false>(records, step, begin, end, &out);
+  });
+  const bool non_finite = std::find(bad.begin(), bad.end(), 1) != bad.end();
   if (non_finite) {
     for (size_t i = 0; i < n; ++i) {
       if (!out.xyz[i].allFinite()) {

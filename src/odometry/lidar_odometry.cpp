@@ -190,7 +190,8 @@ void LidarOdometry::mappingLoop() {
 
 size_t LidarOdometry::solve(const std::vector<Eigen::Vector3f>& edges,
                             const std::vector<Eigen::Vector3f>& planes, const LocalMaps& maps,
-                            const Eigen::Isometry3d& prior, Eigen::Isometry3d* pose) const {
+                            const Eigen::Isometry3d& prior, double prior_scale,
+                            Eigen::Isometry3d* pose) const {
   const OdometryConfig& c = config_;
   Eigen::Quaterniond q(pose->rotation());
   Eigen::Vector3d t = pose->translation();
@@ -256,8 +257,9 @@ size_t LidarOdometry::solve(const std::vector<Eigen::Vector3f>& edges,
       }
     }
     problem.AddResidualBlock(
-        new ceres::AutoDiffCostFunction<MotionPrior, 6, 4, 3>(new MotionPrior(
-            q_prior, prior.translation(), c.prior_translation_sigma, c.prior_rotation_sigma)),
+        new ceres::AutoDiffCostFunction<MotionPrior, 6, 4, 3>(
+            new MotionPrior(q_prior, prior.translation(), prior_scale * c.prior_translation_sigma,
+                            prior_scale * c.prior_rotation_sigma)),
         nullptr, q.coeffs().data(), t.data());
     ceres::Solver::Options options;
     options.linear_solver_type = ceres::DENSE_QR;
@@ -267,7 +269,6 @@ size_t LidarOdometry::solve(const std::vector<Eigen::Vector3f>& edges,
     options.minimizer_progress_to_stdout = false;
     ceres::Solver::Summary summary;
     ceres::Solve(options, &problem, &summary);
-
     q.normalize();
   }
   pose->linear() = q.toRotationMatrix();
@@ -335,6 +336,8 @@ OdometryResult LidarOdometry::process(const common::PointCloud& sweep) {
 
   Eigen::Isometry3d pose = predicted;
   const bool first = n == 0;
+  // Until two poses give a velocity the prediction is only a guess: loosen it.
+  const double prior_scale = n >= 2 ? 1.0 : 10.0;
   bool replace_map = false;
   std::vector<Eigen::Vector3f> first_edges, first_planes;  // the first sweep, deskewed
   const LocalMaps maps = currentLocalMaps();
@@ -349,7 +352,7 @@ OdometryResult LidarOdometry::process(const common::PointCloud& sweep) {
     result.message = "only " + std::to_string(edges.size()) + " edges (at least " +
                      std::to_string(c.min_edges) + " needed); following the motion prior";
   } else {
-    result.correspondences = solve(edges, planes, maps, predicted, &pose);
+    result.correspondences = solve(edges, planes, maps, predicted, prior_scale, &pose);
     if (c.deskew && dt > 0) {
       // Deskew with the motion just found. After the second sweep, the first one
       // (mapped raw) is deskewed with the same velocity and the second sweep is
@@ -366,7 +369,7 @@ OdometryResult LidarOdometry::process(const common::PointCloud& sweep) {
         LocalMaps initial;
         initial.edges = std::make_shared<LocalMap>(first_edges);
         initial.planes = std::make_shared<LocalMap>(first_planes);
-        result.correspondences = solve(edges, planes, initial, predicted, &pose);
+        result.correspondences = solve(edges, planes, initial, predicted, prior_scale, &pose);
         replace_map = true;
       }
     }

@@ -12,6 +12,11 @@ namespace common {
 /// Throws IoError or FormatError naming the file and the problem.
 PointCloud readPcd(const std::string& path);
 
+/// Writes a binary PCD v0.7 file atomically: the fields of layoutFor(cloud), with
+/// colours as a packed float "rgb" (PCL's convention) and gaps as "_" padding
+/// fields; WIDTH x HEIGHT is kept. Throws IoError or FormatError.
+void writePcd(const std::string& path, const PointCloud& cloud);
+
 /// Decompresses an LZF block (as used by PCD binary_compressed) into exactly
 /// `out_size` bytes; throws FormatError when the block is corrupt.
 std::vector<uint8_t> lzfDecompress(const uint8_t* in, size_t in_size, size_t out_size);

@@ -62,6 +62,8 @@ struct PointCloud {
 
   /// The scalar field of that name, or nullptr.
   const ScalarField* scalar(const std::string& name) const;
+  /// The scalar field of that name, added if missing. The reference is valid
+  /// only until the next addScalar() (the fields live in a vector).
   ScalarField& addScalar(const std::string& name);
 
   /// Throws FormatError when width * height or an attribute size disagrees with size().

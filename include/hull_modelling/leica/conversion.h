@@ -26,7 +26,7 @@ common::PointCloud mergedCloud(const Export& data, const Eigen::Vector3d& frame_
 struct GridMeshConfig {
   /// Neighbours are connected when their ranges differ by at most
   /// max_range_step + max_range_step_ratio * (the smaller range).
-  double max_range_step = 0.1;        ///< metres
+  double max_range_step = 0.1;         ///< metres
   double max_range_step_ratio = 0.05;  ///< per metre of range
 };
 

@@ -86,7 +86,7 @@ Export parseExportXml(const std::string& text, const std::string& folder,
                       const std::string& name = "export");
 
 struct WriteOptions {
-  bool write_point_counts = true;          ///< write each scan's numberOfPoints
+  bool write_point_counts = true;           ///< write each scan's numberOfPoints
   std::string colour_attribute = "colour";  ///< "panorama" also works; "" writes no flag
 };
 
@@ -96,8 +96,7 @@ std::string exportXml(const Export& data, const WriteOptions& options = {});
 /// Writes every scan's SDB file (folders created as needed) and then the XML,
 /// each atomically. Throws IoError or FormatError (e.g. a scan whose colour does
 /// not match its layout).
-void writeExport(const std::string& xml_path, const Export& data,
-                 const WriteOptions& options = {});
+void writeExport(const std::string& xml_path, const Export& data, const WriteOptions& options = {});
 
 /// Seconds since 1970 of an ISO 8601 time ("2024-05-01T10:20:30.25", optional
 /// "Z" or "+hh:mm"; no zone means UTC); nullopt when it is not one.

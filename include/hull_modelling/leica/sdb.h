@@ -46,11 +46,11 @@ struct ScanPoints {
   size_t size() const { return xyz.size(); }
   bool empty() const { return xyz.empty(); }
   bool hasColour() const { return !colors.empty(); }
-  /// n points (uninitialised values), with or without colour.
+  /// n points, with or without colour (positions uninitialised, the rest zero).
   void resize(size_t n, bool colour);
   /// Adds a point; `colour` must be given exactly when the scan has colour.
-  void push_back(const Eigen::Vector3f& p, uint16_t intensity_value, uint16_t snr_value,
-                 uint16_t h, uint16_t v, const std::optional<common::Rgb>& colour = std::nullopt);
+  void push_back(const Eigen::Vector3f& p, uint16_t intensity_value, uint16_t snr_value, uint16_t h,
+                 uint16_t v, const std::optional<common::Rgb>& colour = std::nullopt);
   /// Throws FormatError when the vectors disagree in size.
   void validate() const;
 };
@@ -76,9 +76,10 @@ struct SdbFile {
   ScanPoints points;
 };
 
-/// Reads an SDB file through a read-only memory map (plain reads for files that
-/// cannot be mapped), choosing the layout as chooseSdbLayout(). Throws IoError
-/// when the file cannot be opened or read, FormatError as above.
+/// Reads an SDB file through a read-only memory map (streamed reads for pipes
+/// and files that cannot be mapped), choosing the layout as chooseSdbLayout().
+/// The file must not shrink while it is read. Throws IoError when the file
+/// cannot be opened or read, FormatError as above.
 SdbFile readSdb(const std::string& path, std::optional<bool> colour = std::nullopt,
                 std::optional<uint64_t> expected_points = std::nullopt);
 

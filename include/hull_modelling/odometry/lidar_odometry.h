@@ -37,7 +37,7 @@ struct OdometryConfig {
   /// Map updates run in their own thread, so a slow update never delays the pose.
   bool asynchronous_mapping = true;
 
-  int neighbours = 5;                   ///< k of the line (and plane) fits
+  int neighbours = 8;                   ///< k of the line (and plane) fits
   double max_neighbour_distance = 1.0;  ///< m; farther neighbours mean no correspondence
   double linearity = 3.0;               ///< largest / second eigenvalue of a line fit
   double planarity = 0.1;               ///< smallest / second eigenvalue of a plane fit (at most)
@@ -45,14 +45,14 @@ struct OdometryConfig {
   /// and along its extent (at least), m.
   double max_fit_spread = 0.05;
   double min_fit_extent = 0.1;
-  int association_passes = 3;            ///< re-association passes per sweep
-  int solver_iterations = 8;             ///< Ceres iterations per pass
-  double correspondence_sigma = 0.05;    ///< m, expected point-to-line/plane distance
-  double robust_loss = 0.1;              ///< m, Cauchy loss scale
-  double near_range = 20.0;              ///< m; weight 1 / (1 + range / near_range)
-  double prior_translation_sigma = 0.1;  ///< m, constant-velocity prior per sweep
-  double prior_rotation_sigma = 0.02;    ///< rad
-  size_t min_edges = 40;                 ///< fewer edges: warn and follow the motion prior
+  int association_passes = 3;             ///< re-association passes per sweep
+  int solver_iterations = 8;              ///< Ceres iterations per pass
+  double correspondence_sigma = 0.05;     ///< m, expected point-to-line/plane distance
+  double robust_loss = 0.1;               ///< m, Cauchy loss scale
+  double near_range = 20.0;               ///< m; weight 1 / (1 + range / near_range)
+  double prior_translation_sigma = 0.03;  ///< m, constant-velocity prior per sweep
+  double prior_rotation_sigma = 0.01;     ///< rad
+  size_t min_edges = 40;                  ///< fewer edges: warn and follow the motion prior
   bool deskew = true;
   int threads = 1;  ///< Ceres threads
 };
@@ -109,7 +109,7 @@ class LidarOdometry {
   };
   size_t solve(const std::vector<Eigen::Vector3f>& edges,
                const std::vector<Eigen::Vector3f>& planes, const LocalMaps& maps,
-               const Eigen::Isometry3d& prior, Eigen::Isometry3d* pose) const;
+               const Eigen::Isometry3d& prior, double prior_scale, Eigen::Isometry3d* pose) const;
   void runJob(const Job& job);
   void mappingLoop();
   LocalMaps currentLocalMaps() const;

@@ -27,7 +27,8 @@ struct LidarConfig {
   double range_noise_per_m = 2e-4;  ///< added standard deviation per metre of range
   double dropout = 0.01;            ///< probability that a return is lost
   double max_incidence = 1.45;      ///< rad from the normal; flatter returns are lost
-  double min_signal = 2e-5;  ///< reflectivity * cos(incidence) / r^2 below it is lost (10 % at 70 m)
+  double min_signal =
+      2e-5;  ///< reflectivity * cos(incidence) / r^2 below it is lost (10 % at 70 m)
 };
 
 /// Azimuth of a column (rad, in the sensor frame): column 0 faces -x and the

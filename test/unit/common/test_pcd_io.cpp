@@ -151,3 +151,53 @@ TEST(PcdIo, MalformedFilesGiveClearErrors) {
             std::string::npos);
   EXPECT_THROW(readPcd(dir.file("none.pcd")), IoError);
 }
+
+TEST(PcdIo, BinaryWriterRoundTrips) {
+  PointCloud cloud;
+  cloud.width = 2;
+  cloud.height = 2;
+  cloud.points = {{1.5f, -2.f, 3.25f}, {NAN, NAN, NAN}, {4.f, 5.f, 6.f}, {-7.f, 8.f, 9.f}};
+  cloud.intensity = {10.f, 0.f, 20.5f, 30.f};
+  cloud.colors = {{1, 2, 3}, {0, 0, 0}, {255, 128, 0}, {7, 8, 9}};
+  cloud.addScalar("snr").values = {100.f, 0.f, 200.f, 65535.f};
+  TempDir dir;
+  writePcd(dir.file("w.pcd"), cloud);
+  const PointCloud back = readPcd(dir.file("w.pcd"));
+  EXPECT_EQ(back.width, 2u);
+  EXPECT_EQ(back.height, 2u);
+  ASSERT_EQ(back.size(), 4u);
+  EXPECT_EQ(back.points[0], cloud.points[0]);
+  EXPECT_FALSE(back.isValid(1));
+  EXPECT_EQ(back.points[3], cloud.points[3]);
+  EXPECT_EQ(back.intensity, cloud.intensity);
+  EXPECT_EQ(back.colors, cloud.colors);
+  ASSERT_NE(back.scalar("snr"), nullptr);
+  EXPECT_EQ(back.scalar("snr")->values, cloud.scalar("snr")->values);
+  const std::string text = hull_modelling::test::readText(dir.file("w.pcd"));
+  EXPECT_NE(text.find("FIELDS x y z intensity rgb snr\nSIZE 4 4 4 4 4 4\nTYPE F F F F F F\n"),
+            std::string::npos);
+}
+
+TEST(PcdIo, BinaryWriterPadsGapsInTheLidarLayout) {
+  PointCloud cloud;
+  cloud.resize(2);
+  cloud.points = {{1.f, 2.f, 3.f}, {4.f, 5.f, 6.f}};
+  cloud.intensity = {1.f, 2.f};
+  cloud.time = {0.001, 0.002};
+  cloud.ring = {3, 4};
+  cloud.reflectivity = {5, 6};
+  cloud.ambient = {7, 8};
+  cloud.range_mm = {9000, 10000};
+  TempDir dir;
+  writePcd(dir.file("o.pcd"), cloud);
+  const PointCloud back = readPcd(dir.file("o.pcd"));
+  ASSERT_EQ(back.size(), 2u);
+  EXPECT_EQ(back.points[1], cloud.points[1]);
+  EXPECT_EQ(back.ring, cloud.ring);
+  EXPECT_EQ(back.reflectivity, cloud.reflectivity);
+  EXPECT_EQ(back.ambient, cloud.ambient);
+  EXPECT_EQ(back.range_mm, cloud.range_mm);
+  ASSERT_EQ(back.time.size(), 2u);
+  EXPECT_NEAR(back.time[1], 0.002, 1e-9);
+  EXPECT_TRUE(back.scalars.empty());  // padding is not a field
+}

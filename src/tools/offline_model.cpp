@@ -1,0 +1,273 @@
+// offline_model: runs the LiDAR odometry over the sweeps of a bag, in message
+// order and as fast as the CPU allows, and writes OUT/trajectory.tum (one pose
+// of base_link per sweep, stamped with the sweep's header stamp).
+
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <rosbag/bag.h>
+#include <rosbag/view.h>
+#include <sensor_msgs/PointCloud2.h>
+#include <tf2/buffer_core.h>
+#include <tf2_eigen/tf2_eigen.h>
+#include <tf2_msgs/TFMessage.h>
+#include <CLI/CLI.hpp>
+
+#include "hull_modelling/common/progress.h"
+#include "hull_modelling/common/timing.h"
+#include "hull_modelling/common/trajectory.h"
+#include "hull_modelling/odometry/lidar_odometry.h"
+#include "hull_modelling/ros/point_cloud_conversions.h"
+
+namespace hm = hull_modelling;
+
+namespace {
+
+struct Options {
+  std::string bag;
+  std::string out;
+  std::string topic = "/ouster/points";
+  std::string robot = "mav";
+  std::string base_frame;  ///< empty: "<robot>/base_link"
+  bool quiet = false;
+  hm::odometry::OdometryConfig odometry;
+};
+
+void addOdometryOptions(CLI::App& app, hm::odometry::OdometryConfig& o) {
+  hm::odometry::FeatureConfig& f = o.features;
+  const auto positive = CLI::PositiveNumber;
+  const auto non_negative = CLI::NonNegativeNumber;
+  app.add_option("--r-min", f.r_min, "m; closer returns are dropped")->check(non_negative);
+  app.add_option("--r-max", f.r_max, "m; farther returns are dropped")->check(positive);
+  app.add_option("--robot-radius", f.robot_radius, "m; returns within it are the robot's")
+      ->check(non_negative);
+  app.add_option("--scan-lines", f.scan_lines, "scan lines of an unorganized cloud")
+      ->check(CLI::Range(1, 1024));
+  app.add_option("--vertical-fov", f.vertical_fov, "rad, of an unorganized cloud")->check(positive);
+  app.add_option("--curvature-neighbours", f.neighbours, "points on each side for the curvature")
+      ->check(CLI::Range(1, 50));
+  app.add_option("--sectors", f.sectors, "sectors per scan line")->check(CLI::Range(1, 1000));
+  app.add_option("--edges-per-sector", f.edges_per_sector, "edges kept per sector")
+      ->check(CLI::Range(1, 1000));
+  app.add_option("--curvature-threshold", f.curvature_threshold, "LOAM curvature of an edge")
+      ->check(non_negative);
+  app.add_flag("--planes,!--no-planes", f.planes, "also use planar (surface) points");
+  app.add_option("--planes-per-sector", f.planes_per_sector, "planar points per sector")
+      ->check(CLI::Range(0, 1000));
+  app.add_option("--plane-threshold", f.plane_threshold, "curvature of a planar point (at most)")
+      ->check(non_negative);
+  app.add_option("--occlusion-ratio", f.occlusion_ratio, "range jump of an occlusion boundary")
+      ->check(non_negative);
+  app.add_option("--parallel-ratio", f.parallel_ratio, "range step of a beam along a surface")
+      ->check(non_negative);
+  app.add_option("--max-gap", f.max_gap, "columns between neighbours along a line")
+      ->check(CLI::Range(0, 100));
+
+  app.add_option("--map-cell-size", o.map_cell_size, "m, cells of the global map")->check(positive);
+  app.add_option("--map-voxel-size", o.map_voxel_size, "m, one edge point per voxel")
+      ->check(positive);
+  app.add_option("--local-map-radius", o.local_map_radius, "m around the robot")->check(positive);
+  app.add_option("--local-map-update-distance", o.local_map_update_distance,
+                 "m moved before the local map is rebuilt")
+      ->check(non_negative);
+  app.add_option("--local-map-update-angle", o.local_map_update_angle,
+                 "rad turned before the local map is rebuilt")
+      ->check(non_negative);
+  app.add_option("--local-map-update-sweeps", o.local_map_update_sweeps,
+                 "sweeps before the local map is rebuilt")
+      ->check(CLI::Range(1, 100000));
+  app.add_flag("--async-mapping,!--no-async-mapping", o.asynchronous_mapping,
+               "map updates in their own thread (not reproducible; off by default)");
+  app.add_option("--neighbours", o.neighbours, "k of the line and plane fits")
+      ->check(CLI::Range(2, 100));
+  app.add_option("--max-neighbour-distance", o.max_neighbour_distance,
+                 "m; farther neighbours give no correspondence")
+      ->check(positive);
+  app.add_option("--linearity", o.linearity, "largest / second eigenvalue of a line fit")
+      ->check(positive);
+  app.add_option("--planarity", o.planarity, "smallest / second eigenvalue of a plane fit")
+      ->check(positive);
+  app.add_option("--max-fit-spread", o.max_fit_spread, "m across a fitted line or plane")
+      ->check(positive);
+  app.add_option("--min-fit-extent", o.min_fit_extent, "m along a fitted line or plane")
+      ->check(non_negative);
+  app.add_option("--association-passes", o.association_passes, "re-association passes")
+      ->check(CLI::Range(1, 100));
+  app.add_option("--solver-iterations", o.solver_iterations, "Ceres iterations per pass")
+      ->check(CLI::Range(1, 1000));
+  app.add_option("--correspondence-sigma", o.correspondence_sigma,
+                 "m, expected point-to-line distance")
+      ->check(positive);
+  app.add_option("--robust-loss", o.robust_loss, "m, Cauchy loss scale")->check(positive);
+  app.add_option("--near-range", o.near_range, "m; weight 1 / (1 + range / near_range)")
+      ->check(positive);
+  app.add_option("--prior-translation-sigma", o.prior_translation_sigma,
+                 "m, constant-velocity prior per sweep")
+      ->check(positive);
+  app.add_option("--prior-rotation-sigma", o.prior_rotation_sigma,
+                 "rad, constant-velocity prior per sweep")
+      ->check(positive);
+  app.add_option("--min-edges", o.min_edges, "fewer edges: follow the motion prior");
+  app.add_flag("--deskew,!--no-deskew", o.deskew, "deskew sweeps with the motion estimate");
+  app.add_option("--threads", o.threads, "Ceres threads")->check(CLI::Range(1, 64));
+}
+
+/// The p-quantile (0..1) of `values` (sorted in place).
+double quantile(std::vector<double>& values, double p) {
+  if (values.empty()) return 0.0;
+  std::sort(values.begin(), values.end());
+  const size_t i = std::min(values.size() - 1, static_cast<size_t>(p * (values.size() - 1) + 0.5));
+  return values[i];
+}
+
+/// base_frame <- sensor_frame from the bag's /tf_static, or nullopt.
+std::optional<Eigen::Isometry3d> staticExtrinsic(rosbag::Bag& bag, const std::string& base_frame,
+                                                 const std::string& sensor_frame) {
+  if (base_frame == sensor_frame) return Eigen::Isometry3d::Identity();
+  tf2::BufferCore buffer;
+  for (const rosbag::MessageInstance& m : rosbag::View(bag, rosbag::TopicQuery("/tf_static"))) {
+    const auto tf = m.instantiate<tf2_msgs::TFMessage>();
+    if (!tf) continue;
+    for (const geometry_msgs::TransformStamped& t : tf->transforms) {
+      buffer.setTransform(t, "bag");
+    }
+  }
+  try {
+    return tf2::transformToEigen(buffer.lookupTransform(base_frame, sensor_frame, ros::Time(0)));
+  } catch (const tf2::TransformException&) {
+    return std::nullopt;
+  }
+}
+
+int run(Options& options) {
+  if (!std::filesystem::is_regular_file(options.bag)) {
+    throw std::runtime_error("no bag file " + options.bag);
+  }
+  if (options.base_frame.empty()) options.base_frame = options.robot + "/base_link";
+  std::filesystem::create_directories(options.out);
+  rosbag::Bag bag(options.bag, rosbag::bagmode::Read);
+  rosbag::View sweeps(bag, rosbag::TopicQuery(options.topic));
+  if (sweeps.size() == 0) throw std::runtime_error("no message on " + options.topic);
+
+  hm::common::Stopwatch watch;
+  std::unique_ptr<hm::odometry::LidarOdometry> odometry;
+  std::string sensor_frame;
+  std::vector<double> times;
+  size_t count = 0, tracked = 0, featureless = 0, skipped = 0, resets = 0, warnings = 0;
+  auto warn = [&](const std::string& text) {
+    // The first few, then a count in the summary.
+    if (++warnings <= 5) std::fprintf(stderr, "offline_model: warning: %s\n", text.c_str());
+  };
+  hm::common::ProgressReporter progress("odometry", sweeps.size(), options.quiet);
+  for (const rosbag::MessageInstance& m : sweeps) {
+    progress.increment();
+    ++count;
+    const auto msg = m.instantiate<sensor_msgs::PointCloud2>();
+    if (!msg) {
+      ++skipped;
+      warn("message on " + options.topic + " is a " + m.getDataType() + ", not a PointCloud2");
+      continue;
+    }
+    hm::common::PointCloud sweep;
+    try {
+      sweep = hm::conversions::fromMsg(*msg);
+    } catch (const std::exception& e) {
+      ++skipped;
+      warn(std::string("malformed sweep skipped: ") + e.what());
+      continue;
+    }
+    if (!odometry) {
+      sensor_frame = msg->header.frame_id;
+      const auto extrinsic = staticExtrinsic(bag, options.base_frame, sensor_frame);
+      options.odometry.base_T_sensor = extrinsic.value_or(Eigen::Isometry3d::Identity());
+      if (!extrinsic) {
+        std::fprintf(stderr,
+                     "offline_model: warning: no %s <- %s in /tf_static; using the identity\n",
+                     options.base_frame.c_str(), sensor_frame.c_str());
+      }
+      odometry = std::make_unique<hm::odometry::LidarOdometry>(options.odometry);
+    } else if (msg->header.frame_id != sensor_frame) {
+      ++skipped;
+      warn("sweep in frame '" + msg->header.frame_id + "' skipped; the odometry runs on '" +
+           sensor_frame + "'");
+      continue;
+    }
+    const hm::odometry::OdometryResult r = odometry->process(sweep);
+    times.push_back(r.seconds);
+    using S = hm::odometry::OdometryResult::Status;
+    switch (r.status) {
+      case S::kTracking:
+      case S::kFirst:
+        ++tracked;
+        break;
+      case S::kFeatureless:
+        ++featureless;
+        break;
+      case S::kSkipped:
+        ++skipped;
+        warn("sweep at " + std::to_string(r.stamp) + " skipped: " + r.message);
+        break;
+      case S::kReset:
+        ++tracked;
+        ++resets;
+        warn("time went backwards at " + std::to_string(r.stamp) + ": odometry reset");
+        break;
+    }
+  }
+  progress.finish();
+  if (!odometry) throw std::runtime_error("no usable sweep on " + options.topic);
+  odometry->waitForMapping();
+  const std::string tum = options.out + "/trajectory.tum";
+  hm::common::writeTum(tum, odometry->trajectory());
+
+  const double median = quantile(times, 0.5), p95 = quantile(times, 0.95);
+  std::printf(
+      "%zu sweeps: %zu tracked, %zu featureless, %zu skipped%s; %.1f ms median, %.1f ms 95th "
+      "percentile per sweep; %.1f s in all\n",
+      count, tracked, featureless, skipped,
+      resets ? (", " + std::to_string(resets) + " resets").c_str() : "", 1e3 * median, 1e3 * p95,
+      watch.seconds());
+  if (warnings > 5) std::printf("%zu warnings (the first 5 shown)\n", warnings);
+  std::printf("%zu poses of %s in %s\n", odometry->trajectory().size(), options.base_frame.c_str(),
+              tum.c_str());
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"Runs the LiDAR odometry over a bag's sweeps and writes OUT/trajectory.tum."};
+  app.option_defaults()->always_capture_default();
+  Options options;
+  options.odometry.asynchronous_mapping = false;  // reproducible by default
+  app.add_option("--bag", options.bag, "input bag")->required();
+  app.add_option("--out", options.out, "output folder")->required();
+  app.add_option("--topic", options.topic, "sweep topic (sensor_msgs/PointCloud2)");
+  app.add_option("--robot", options.robot, "frame prefix: <robot>/base_link");
+  app.add_option("--base-frame", options.base_frame, "pose frame (default <robot>/base_link)");
+  app.add_flag("--quiet", options.quiet, "no progress output");
+  addOdometryOptions(app, options.odometry);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    std::fprintf(stderr, "offline_model: %s (see --help)\n", e.what());
+    return e.get_exit_code() ? e.get_exit_code() : 2;
+  }
+  if (!(options.odometry.features.r_max > options.odometry.features.r_min)) {
+    std::fprintf(stderr, "offline_model: --r-max must exceed --r-min\n");
+    return 2;
+  }
+  try {
+    return run(options);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "offline_model: %s\n", e.what());
+    return 1;
+  }
+}

@@ -1,0 +1,156 @@
+#include <stdio.h>
+#include <sys/wait.h>
+
+#include <algorithm>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <rosbag/bag.h>
+#include <rosbag/view.h>
+#include <sensor_msgs/PointCloud2.h>
+
+#include "hull_modelling/common/trajectory.h"
+#include "hull_modelling/ros/survey_writer.h"
+#include "test_support.h"
+
+using namespace hull_modelling;
+using hull_modelling::test::TempDir;
+
+namespace {
+
+struct ToolRun {
+  int status = -1;
+  std::string output;  ///< stdout and stderr
+};
+
+ToolRun run(const std::string& args) {
+  ToolRun r;
+  const std::string command = std::string(OFFLINE_MODEL_EXE) + " " + args + " 2>&1";
+  FILE* pipe = ::popen(command.c_str(), "r");
+  if (pipe == nullptr) return r;
+  char buffer[4096];
+  size_t n;
+  while ((n = std::fread(buffer, 1, sizeof(buffer), pipe)) > 0) r.output.append(buffer, n);
+  const int status = ::pclose(pipe);
+  r.status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+size_t lineCount(const std::string& text) {
+  return static_cast<size_t>(std::count(text.begin(), text.end(), '\n'));
+}
+
+/// A 2 s MAV survey of the hull (20 sweeps of 16 x 512), written once.
+class OfflineModel : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new TempDir;
+    sim::SurveyConfig c;
+    c.world = "hull";
+    c.scenario = "mav";
+    c.duration = 2.0;
+    c.seed = 7;
+    c.lidar.rows = 16;
+    c.lidar.columns = 512;
+    conversions::SurveyWriteOptions o;
+    o.cloud_spacing = 1.0;
+    o.quiet = true;
+    bag_ = conversions::writeSurvey(c, dir_->path(), o).bag_path;
+  }
+  static void TearDownTestSuite() {
+    delete dir_;
+    dir_ = nullptr;
+  }
+  /// Header stamps of the bag's sweeps, in message order.
+  static std::vector<ros::Time> sweepStamps(const std::string& path) {
+    rosbag::Bag bag(path, rosbag::bagmode::Read);
+    std::vector<ros::Time> stamps;
+    for (const auto& m : rosbag::View(bag, rosbag::TopicQuery("/ouster/points"))) {
+      stamps.push_back(m.instantiate<sensor_msgs::PointCloud2>()->header.stamp);
+    }
+    return stamps;
+  }
+  static TempDir* dir_;
+  static std::string bag_;
+};
+TempDir* OfflineModel::dir_ = nullptr;
+std::string OfflineModel::bag_;
+
+}  // namespace
+
+TEST_F(OfflineModel, BadArgumentsGiveAOneLineErrorAndANonZeroExit) {
+  TempDir out;
+  const ToolRun no_bag = run("--out " + out.path());
+  EXPECT_NE(no_bag.status, 0);
+  const ToolRun missing = run("--bag " + out.file("nothing.bag") + " --out " + out.path());
+  EXPECT_NE(missing.status, 0);
+  EXPECT_EQ(lineCount(missing.output), 1u) << missing.output;
+  EXPECT_NE(missing.output.find("nothing.bag"), std::string::npos) << missing.output;
+  EXPECT_NE(run("--bag " + bag_).status, 0);  // no --out
+  EXPECT_NE(run("--bag " + bag_ + " --out " + out.path() + " --r-min -1").status, 0);
+  EXPECT_NE(run("--bag " + bag_ + " --out " + out.path() + " --r-min 5 --r-max 2").status, 0);
+  EXPECT_NE(run("--bag " + bag_ + " --out " + out.path() + " --sectors zero").status, 0);
+  EXPECT_NE(run("--bag " + bag_ + " --out " + out.path() + " --no-such-option").status, 0);
+  const ToolRun no_topic = run("--bag " + bag_ + " --out " + out.path() + " --topic /nothing");
+  EXPECT_NE(no_topic.status, 0);
+  EXPECT_NE(no_topic.output.find("/nothing"), std::string::npos) << no_topic.output;
+  EXPECT_FALSE(test::fileExists(out.file("trajectory.tum")));
+}
+
+TEST_F(OfflineModel, WritesOneBaseLinkPosePerSweepWithTheSweepStamps) {
+  TempDir out;
+  const ToolRun r = run("--bag " + bag_ + " --out " + out.path() + " --quiet");
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("20 sweeps:"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("0 skipped"), std::string::npos) << r.output;
+  EXPECT_EQ(out.list(), std::vector<std::string>{"trajectory.tum"});  // no temporary left
+
+  const std::vector<ros::Time> stamps = sweepStamps(bag_);
+  ASSERT_EQ(stamps.size(), 20u);
+  const common::Trajectory tum = common::readTum(out.file("trajectory.tum"));
+  ASSERT_EQ(tum.size(), stamps.size());
+  for (size_t i = 0; i < stamps.size(); ++i) {
+    EXPECT_NEAR(tum.poses()[i].stamp, stamps[i].toSec(), 1e-9) << i;
+  }
+  // The first pose starts the odom frame.
+  EXPECT_TRUE(tum.poses().front().transform().isApprox(Eigen::Isometry3d::Identity()));
+
+  for (const common::StampedPose& p : tum.poses()) {
+    EXPECT_TRUE(p.transform().matrix().allFinite()) << p.stamp;
+  }
+
+  // Synchronous mapping (the default) makes a second run give the same file.
+  TempDir again;
+  ASSERT_EQ(run("--bag " + bag_ + " --out " + again.path() + " --quiet").status, 0);
+  EXPECT_EQ(test::readText(again.file("trajectory.tum")),
+            test::readText(out.file("trajectory.tum")));
+}
+
+TEST_F(OfflineModel, WithoutTfStaticUsesTheIdentityAndSkipsAMalformedSweep) {
+  // The sweeps only, with one of them stripped of its z field.
+  TempDir out;
+  const std::string path = out.file("sweeps.bag");
+  size_t sweeps = 0;
+  {
+    rosbag::Bag in(bag_, rosbag::bagmode::Read);
+    rosbag::Bag bag(path, rosbag::bagmode::Write);
+    for (const auto& m : rosbag::View(in, rosbag::TopicQuery("/ouster/points"))) {
+      sensor_msgs::PointCloud2 msg = *m.instantiate<sensor_msgs::PointCloud2>();
+      if (sweeps == 5) {
+        msg.fields.erase(
+            std::remove_if(msg.fields.begin(), msg.fields.end(),
+                           [](const sensor_msgs::PointField& f) { return f.name == "z"; }),
+            msg.fields.end());
+      }
+      bag.write("/ouster/points", m.getTime(), msg);
+      ++sweeps;
+    }
+  }
+  const ToolRun r = run("--bag " + path + " --out " + out.file("model") + " --quiet");
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("no mav/base_link <- mav/os_sensor"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("malformed"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("1 skipped"), std::string::npos) << r.output;
+  EXPECT_EQ(common::readTum(out.file("model/trajectory.tum")).size(), sweeps - 1);
+}

@@ -171,6 +171,7 @@ if(NOT APRILTAG_UTILS_LIBRARY)
 endif()
 add_library(hull_modelling_sim
   src/sim/camera.cpp
+  src/sim/leica_survey.cpp
   src/sim/lidar.cpp
   src/sim/motion.cpp
   src/sim/ray_caster.cpp
@@ -179,7 +180,8 @@ add_library(hull_modelling_sim
   src/sim/world.cpp
 )
 target_include_directories(hull_modelling_sim PUBLIC include)
-target_link_libraries(hull_modelling_sim PUBLIC hull_modelling_common PRIVATE embree apriltag::apriltag ${APRILTAG_UTILS_LIBRARY})
+target_link_libraries(hull_modelling_sim PUBLIC hull_modelling_common hull_modelling_leica
+  PRIVATE embree apriltag::apriltag ${APRILTAG_UTILS_LIBRARY})
 install(TARGETS hull_modelling_sim
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
@@ -188,6 +190,7 @@ install(TARGETS hull_modelling_sim
 hull_modelling_add_test(test_sim
   SOURCES
     test/unit/sim/test_camera.cpp
+    test/unit/sim/test_leica_survey.cpp
     test/unit/sim/test_lidar.cpp
     test/unit/sim/test_motion.cpp
     test/unit/sim/test_sonar.cpp

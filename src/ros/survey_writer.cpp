@@ -16,6 +16,7 @@
 #include "hull_modelling/common/progress.h"
 #include "hull_modelling/common/timing.h"
 #include "hull_modelling/common/trajectory.h"
+#include "hull_modelling/leica/export.h"
 #include "hull_modelling/ros/point_cloud_conversions.h"
 
 namespace hull_modelling {
@@ -286,8 +287,62 @@ void writeText(const std::string& path, const std::string& text) {
 
 }  // namespace
 
+namespace {
+
+void writeGroundTruth(const sim::SurveyConfig& config, const sim::World& world,
+                      const std::string& gt, const SurveyWriteOptions& options) {
+  common::writePly(gt + "/mesh.ply", world.structure.mesh);
+  common::writePly(gt + "/cloud.ply",
+                   sim::sampleSurface(world.structure, options.cloud_spacing, config.seed));
+  // Each robot's odometry frame is its start pose (see SurveySimulator).
+  auto odomFrame = [&](const std::string& scenario) {
+    sim::SurveyConfig c = config;
+    c.scenario = scenario;
+    return poseJson(sim::SurveySimulator(c).earthTOdom());
+  };
+  JsonObject mav, auv;
+  mav.add("earth_T_odom", odomFrame("mav"))
+      .add("base_link_T_os_sensor", poseJson(config.mav_T_lidar))
+      .add("base_link_T_camera_optical", poseJson(config.mav_T_camera))
+      .add("camera", intrinsicsJson(config.mav_camera));
+  if (world.has_water) auv.add("earth_T_odom", odomFrame("auv"));
+  auv.add("base_link_T_sonar", poseJson(config.auv_T_sonar))
+      .add("base_link_T_camera_optical", poseJson(config.auvTCamera()))
+      .add("camera", intrinsicsJson(config.auv_camera));
+  const Eigen::Vector3d& grid = config.leica.grid_origin;
+  JsonObject extrinsics;
+  extrinsics.add("hull_T_tag", poseJson(world.marker.hull_T_tag))
+      .add("marker_id", world.marker.id)
+      .add("marker_size", world.marker.size)
+      .add("marker_family", world.marker.family)
+      .add("earth_T_hull_at_rest", poseJson(world.earth_T_hull))
+      .add("leica_grid_origin_of_earth", std::vector<double>{grid.x(), grid.y(), grid.z()})
+      .add(config.mav.name, mav)
+      .add(config.auv.name, auv);
+  writeText(gt + "/extrinsics.json", extrinsics.dump());
+  writeText(gt + "/parameters.json", parametersJson(config).dump());
+}
+
+SurveyWriteResult writeLeica(const sim::SurveyConfig& config, const std::string& out_dir,
+                             const SurveyWriteOptions& options) {
+  const sim::World world = sim::makeWorld(config);
+  sim::RayCaster caster(world);
+  const leica::Export survey = sim::simulateLeicaSurvey(caster, config.leica, config.seed);
+  SurveyWriteResult result;
+  result.export_path = out_dir + "/leica/survey.xml";
+  leica::writeExport(result.export_path, survey);
+  result.scan_points = survey.scanPointCount();
+  const std::string gt = out_dir + "/ground_truth";
+  std::filesystem::create_directories(gt);
+  writeGroundTruth(config, world, gt, options);
+  return result;
+}
+
+}  // namespace
+
 SurveyWriteResult writeSurvey(const sim::SurveyConfig& config, const std::string& out_dir,
                               const SurveyWriteOptions& options) {
+  if (config.scenario == "leica") return writeLeica(config, out_dir, options);
   sim::SurveySimulator sim(config);
   const sim::World& world = sim.world();
   const std::string gt = out_dir + "/ground_truth";
@@ -301,15 +356,14 @@ SurveyWriteResult writeSurvey(const sim::SurveyConfig& config, const std::string
   {
     rosbag::Bag bag(tmp_path, rosbag::bagmode::Write);
     std::vector<geometry_msgs::TransformStamped> statics;
-    if (config.scenario == "mav") {
+    const bool mav = config.scenario == "mav";
+    if (mav) {
       statics.push_back(stampedTransform(config.start_time, robot + "/base_link",
                                          robot + "/os_sensor", config.mav_T_lidar));
-    }
-    if (config.scenario == "auv") {
+    } else {
       statics.push_back(stampedTransform(config.start_time, robot + "/base_link", robot + "/sonar",
                                          config.auv_T_sonar));
     }
-    const bool mav = config.scenario == "mav";
     statics.push_back(stampedTransform(config.start_time, robot + "/base_link",
                                        robot + "/camera_optical",
                                        mav ? config.mav_T_camera : config.auvTCamera()));
@@ -333,29 +387,7 @@ SurveyWriteResult writeSurvey(const sim::SurveyConfig& config, const std::string
   std::filesystem::rename(tmp_path, result.bag_path);
   common::writeTum(gt + "/" + robot + ".tum", truth);
   common::writeTum(gt + "/" + robot + "_odom.tum", odom);
-
-  common::writePly(gt + "/mesh.ply", world.structure.mesh);
-  common::writePly(gt + "/cloud.ply",
-                   sim::sampleSurface(world.structure, options.cloud_spacing, config.seed));
-
-  JsonObject mav, auv;
-  mav.add("base_link_T_os_sensor", poseJson(config.mav_T_lidar))
-      .add("base_link_T_camera_optical", poseJson(config.mav_T_camera))
-      .add("camera", intrinsicsJson(config.mav_camera));
-  auv.add("base_link_T_sonar", poseJson(config.auv_T_sonar))
-      .add("base_link_T_camera_optical", poseJson(config.auvTCamera()))
-      .add("camera", intrinsicsJson(config.auv_camera));
-  JsonObject extrinsics;
-  extrinsics.add("hull_T_tag", poseJson(world.marker.hull_T_tag))
-      .add("marker_id", world.marker.id)
-      .add("marker_size", world.marker.size)
-      .add("marker_family", world.marker.family)
-      .add("earth_T_hull_at_rest", poseJson(world.earth_T_hull))
-      .add(config.scenario + "_earth_T_odom", poseJson(sim.earthTOdom()))
-      .add(config.mav.name, mav)
-      .add(config.auv.name, auv);
-  writeText(gt + "/extrinsics.json", extrinsics.dump());
-  writeText(gt + "/parameters.json", parametersJson(config).dump());
+  writeGroundTruth(config, world, gt, options);
   return result;
 }
 

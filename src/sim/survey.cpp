@@ -42,14 +42,14 @@ Eigen::Isometry3d SurveyConfig::auvTCamera() const {
   return forwardOpticalMount(auv_T_sonar.translation() + Eigen::Vector3d(0, 0, auv_camera_offset));
 }
 
+World makeWorld(const SurveyConfig& config) {
+  if (config.world == "hull") return makeHullWorld(config.hull);
+  if (config.world == "tank") return makeTankWorld(config.tank);
+  throw std::invalid_argument("unknown world '" + config.world + "' (expected hull or tank)");
+}
+
 SurveySimulator::SurveySimulator(const SurveyConfig& config) : config_(config) {
-  if (config.world == "hull") {
-    world_ = makeHullWorld(config.hull);
-  } else if (config.world == "tank") {
-    world_ = makeTankWorld(config.tank);
-  } else {
-    throw std::invalid_argument("unknown world '" + config.world + "' (expected hull or tank)");
-  }
+  world_ = makeWorld(config);
   if (config.scenario == "mav") {
     trajectory_ = mavMission(world_, config.hull, config.tank, config.mission, config.start_time);
   } else if (config.scenario == "auv") {

@@ -352,6 +352,19 @@ World makeHullWorld(const HullWorldConfig& c) {
                                -c.water_depth - 0.01);
       },
       4, 4, Material::kGround);
+  // The quay across the basin, off the starboard side, with a shed and bollards.
+  if (c.far_quay_distance > 0) {
+    const double y_far = -0.5 * B * (1.0 + flare) - c.far_quay_distance;
+    s.box({x0, y_far - 40.0, -c.water_depth}, {x1, y_far, c.quay_height}, Material::kQuay);
+    for (double x = x0 + 5.0; x < x1 - 4.0; x += 10.0) {
+      s.cylinder({x, y_far - 1.0, c.quay_height - 0.01}, Eigen::Vector3d::UnitZ(), 0.25, 0.7, 12,
+                 Material::kQuay);
+    }
+    s.box({-0.2 * L, y_far - 30.0, c.quay_height - 0.01},
+          {0.35 * L, y_far - 15.0, c.quay_height + 9.0}, Material::kQuay);
+    world.far_quay_distance = c.far_quay_distance;
+    world.far_quay_height = c.quay_height;
+  }
   // Quay furniture: bollards at the edge, light poles, a warehouse and two cranes.
   const double top = c.quay_height;
   for (double x = x0 + 5.0; x < x1 - 4.0; x += 10.0) {

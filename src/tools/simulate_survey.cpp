@@ -18,8 +18,8 @@ int main(int argc, char** argv) {
   double cloud_spacing = 0.05;
   bool quiet = false;
   app.add_option("--world", config.world, "hull or tank")->check(CLI::IsMember({"hull", "tank"}));
-  app.add_option("--scenario", scenario, "mav, auv or all")
-      ->check(CLI::IsMember({"mav", "auv", "all"}));
+  app.add_option("--scenario", scenario, "mav, auv, leica or all")
+      ->check(CLI::IsMember({"mav", "auv", "leica", "all"}));
   app.add_option("--duration", config.duration, "simulated seconds (0: the whole mission)")
       ->check(CLI::NonNegativeNumber);
   app.add_option("--seed", config.seed, "random seed");
@@ -46,6 +46,7 @@ int main(int argc, char** argv) {
     if (scenario == "all") {
       scenarios = {"mav"};
       if (config.world == "hull") scenarios.push_back("auv");
+      scenarios.push_back("leica");
     }
     for (const std::string& s : scenarios) {
       config.scenario = s;
@@ -53,6 +54,10 @@ int main(int argc, char** argv) {
       options.cloud_spacing = cloud_spacing;
       options.quiet = quiet;
       const auto r = hm::conversions::writeSurvey(config, out_dir, options);
+      if (s == "leica") {
+        std::printf("%s: %zu scan points\n", r.export_path.c_str(), r.scan_points);
+        continue;
+      }
       std::printf(
           "%s: %.1f s simulated, %zu LiDAR sweeps, %zu sonar pings, %zu images, %zu "
           "ground-truth poses\n",

@@ -15,6 +15,7 @@
 
 #include "hull_modelling/common/ply_io.h"
 #include "hull_modelling/common/trajectory.h"
+#include "hull_modelling/leica/export.h"
 #include "hull_modelling/ros/survey_writer.h"
 #include "test_support.h"
 
@@ -183,4 +184,20 @@ TEST(SimulateSurvey, AuvBagHoldsSonarPingsAndUnderwaterImages) {
   EXPECT_EQ(pings, r.pings);
   EXPECT_EQ(images, r.images);
   EXPECT_TRUE(test::fileExists(dir.file("ground_truth/auv.tum")));
+}
+
+TEST(SimulateSurvey, LeicaScenarioWritesAReadableExportWithTheGroundTruth) {
+  TempDir dir;
+  sim::SurveyConfig c = smallSurvey(7);
+  c.scenario = "leica";
+  c.leica.angular_step = 0.01;
+  const auto r = conversions::writeSurvey(c, dir.path(), quick());
+  EXPECT_EQ(r.export_path, dir.file("leica/survey.xml"));
+  EXPECT_GT(r.scan_points, 1000u);
+  const leica::Export back = leica::readExport(r.export_path);
+  EXPECT_EQ(back.scanPointCount(), r.scan_points);
+  EXPECT_NE(back.findPoint("marker_c0"), nullptr);
+  EXPECT_TRUE(test::fileExists(dir.file("ground_truth/mesh.ply")));
+  EXPECT_NE(readText(dir.file("ground_truth/extrinsics.json")).find("leica_grid_origin_of_earth"),
+            std::string::npos);
 }

@@ -20,6 +20,8 @@ struct SurveyWriteResult {
   size_t sweeps = 0;
   size_t pings = 0;
   size_t images = 0;
+  std::string export_path;  ///< leica scenario: the XML export
+  size_t scan_points = 0;   ///< leica scenario
   size_t poses = 0;
 };
 
@@ -29,7 +31,8 @@ struct SurveyWriteResult {
 /// /<robot>/camera/image_raw and camera_info for both) and
 /// OUT/ground_truth/ (mesh.ply, cloud.ply,
 /// <robot>.tum in `hull`, <robot>_odom.tum, extrinsics.json, parameters.json).
-/// Every file is written under a temporary name and renamed when complete.
+/// The leica scenario writes OUT/leica/survey.xml with its SDB scan files instead
+/// of a bag. Every file is written under a temporary name and renamed when complete.
 /// Throws std::exception with the reason on failure.
 SurveyWriteResult writeSurvey(const sim::SurveyConfig& config, const std::string& out_dir,
                               const SurveyWriteOptions& options = SurveyWriteOptions());

@@ -12,6 +12,7 @@
 
 #include "hull_modelling/common/point_cloud.h"
 #include "hull_modelling/sim/camera.h"
+#include "hull_modelling/sim/leica_survey.h"
 #include "hull_modelling/sim/lidar.h"
 #include "hull_modelling/sim/motion.h"
 #include "hull_modelling/sim/sonar.h"
@@ -59,6 +60,8 @@ struct SurveyConfig {
   Eigen::Isometry3d mav_T_camera = forwardOpticalMount(Eigen::Vector3d(0.15, 0.0, -0.05));
   double auv_camera_offset = 0.15;  ///< m above the sonar
 
+  LeicaSurveyConfig leica;
+
   static CameraConfig defaultCamera(bool underwater);
   /// base_link_T_camera_optical of the AUV's camera.
   Eigen::Isometry3d auvTCamera() const;
@@ -67,6 +70,9 @@ struct SurveyConfig {
   /// forward, x up, y right).
   static Eigen::Isometry3d sonarMount(const Eigen::Vector3d& position);
 };
+
+/// The world a configuration names. Throws std::invalid_argument for an unknown one.
+World makeWorld(const SurveyConfig& config);
 
 /// Receives the survey's data in time order. Stamps are absolute seconds.
 class SurveySink {

@@ -65,19 +65,24 @@ struct World {
   double water_level = 0.0;  ///< still-water height in `earth` (before the tide)
   /// Bounding box of the structure in `hull`.
   Eigen::AlignedBox3d structure_box;
+  /// Hull world: the quay across the basin, this far (m) from the starboard side,
+  /// its top at this height in `earth`. 0 when there is none.
+  double far_quay_distance = 0.0;
+  double far_quay_height = 0.0;
 };
 
 struct HullWorldConfig {
-  double length = 80.0;       ///< overall length, m (60-100)
-  double beam = 14.0;         ///< breadth, m
-  double draught = 5.0;       ///< depth of the keel below the waterline, m
-  double freeboard = 4.0;     ///< deck height above the waterline, m
-  double fullness = 4.0;      ///< waterline exponent: 2 is a Wigley hull, larger is fuller
-  int stations = 160;         ///< mesh resolution along the length
-  int levels = 40;            ///< mesh resolution from keel to deck
-  double quay_gap = 1.5;      ///< fender gap between the port side and the quay wall, m
-  double quay_height = 2.5;   ///< quay top above the still water, m
-  double water_depth = 12.0;  ///< seabed below the still water, m
+  double length = 80.0;             ///< overall length, m (60-100)
+  double beam = 14.0;               ///< breadth, m
+  double draught = 5.0;             ///< depth of the keel below the waterline, m
+  double freeboard = 4.0;           ///< deck height above the waterline, m
+  double fullness = 4.0;            ///< waterline exponent: 2 is a Wigley hull, larger is fuller
+  int stations = 160;               ///< mesh resolution along the length
+  int levels = 40;                  ///< mesh resolution from keel to deck
+  double quay_gap = 1.5;            ///< fender gap between the port side and the quay wall, m
+  double quay_height = 2.5;         ///< quay top above the still water, m
+  double far_quay_distance = 45.0;  ///< the quay across the basin, from the starboard side, m
+  double water_depth = 12.0;        ///< seabed below the still water, m
   int marker_id = 0;
   double marker_size = 0.4;
   double marker_x = 0.0;       ///< along the ship, m from midships

@@ -289,10 +289,11 @@ TEST(CameraRenderer, OpenSkyAndWaterHaveTheirColours) {
       camera.render(lookAt(eye, eye + Eigen::Vector3d::UnitZ(), Eigen::Vector3d::UnitX()), 1);
   for (int k = 0; k < 3; ++k)
     EXPECT_EQ(up.at(320, 240, k), camera.toneMap(config.sky_zenith[k])) << "channel " << k;
-  // Looking out to sea, 11 deg up: the top row is sky of the analytic gradient
-  // (horizon colour blended towards the zenith with the root of the ray's height),
-  // whiter nearer the horizon (row 339.5).
-  const Eigen::Isometry3d outwards = lookAt(eye, eye + Eigen::Vector3d(0, -1, 0.2));
+  // Looking out to sea past the end of the basin, 11 deg up: the top row is sky
+  // of the analytic gradient (horizon colour blended towards the zenith with the
+  // root of the ray's height), whiter nearer the horizon (row 339.5).
+  const Eigen::Vector3d sea_eye(140.0, -30.0, 5.0);
+  const Eigen::Isometry3d outwards = lookAt(sea_eye, sea_eye + Eigen::Vector3d(1, 0, 0.2));
   const CameraImage out = camera.render(outwards, 1);
   for (int u : {0, 320, 639}) {
     const Eigen::Vector3d ray = outwards.linear() * camera.pixelRay(u, 0);

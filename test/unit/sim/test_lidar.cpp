@@ -164,11 +164,11 @@ TEST(Lidar, WaterGivesNoReturn) {
   RayCaster caster(w);
   LidarConfig c = exactConfig();
   LidarSimulator lidar(caster, c);
-  // 3 m above open water, 53 m from the ship: beams 5.6 deg or more below the
-  // horizon reach the water within 30 m and are lost.
+  // 3 m above open water, 22 m from the ship and the far quay: beams 11 deg or
+  // more below the horizon reach the water within 15 m and are lost.
   const auto cloud = lidar.sweep(
-      0.0, [](double) { return Eigen::Isometry3d(Eigen::Translation3d(0, -60, 3)); }, 1);
-  for (int r = 40; r < c.rows; ++r) {
+      0.0, [](double) { return Eigen::Isometry3d(Eigen::Translation3d(0, -30, 3)); }, 1);
+  for (int r = 48; r < c.rows; ++r) {
     for (int col = 0; col < 1024; col += 64) EXPECT_FALSE(cloud.isValid(r * 1024 + col));
   }
 }

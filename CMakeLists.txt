@@ -118,6 +118,7 @@ install(DIRECTORY include/${PROJECT_NAME}/
 add_library(hull_modelling_common
   src/common/atomic_file.cpp
   src/common/cloud_io.cpp
+  src/common/file_path.cpp
   src/common/pcd_io.cpp
   src/common/ply_io.cpp
   src/common/point_cloud.cpp
@@ -158,8 +159,7 @@ hull_modelling_add_test(test_ros_conversions ROS
 install(TARGETS hull_modelling_common hull_modelling_ros
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
-  RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
-)
+  RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
 # --- module: sim (synthetic worlds and sensors with ground truth)
 find_package(embree 3 REQUIRED)
@@ -185,7 +185,7 @@ target_link_libraries(hull_modelling_sim PUBLIC hull_modelling_common hull_model
 install(TARGETS hull_modelling_sim
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
-)
+  RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
 hull_modelling_add_test(test_sim
   SOURCES
@@ -202,7 +202,7 @@ hull_modelling_use_ros(hull_modelling_sim_ros PUBLIC)
 install(TARGETS hull_modelling_sim_ros
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
-)
+  RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 hull_modelling_add_executable(simulate_survey
   SOURCES src/tools/simulate_survey.cpp
   LIBS hull_modelling_sim_ros CLI11::CLI11)
@@ -229,7 +229,7 @@ target_link_libraries(hull_modelling_odometry PUBLIC hull_modelling_common PRIVA
 install(TARGETS hull_modelling_odometry
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
-)
+  RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 hull_modelling_add_test(test_odometry
   SOURCES
     test/unit/odometry/test_features.cpp
@@ -312,6 +312,7 @@ if(HULL_MODELLING_CLANGXX)
   set(leica_fuzz_sources
     fuzz/fuzz_leica.cpp
     src/common/atomic_file.cpp
+    src/common/file_path.cpp
     src/common/point_cloud.cpp
     src/leica/conversion.cpp
     src/leica/export.cpp
@@ -355,6 +356,5 @@ hull_modelling_add_benchmark(leica SOURCES bench/bench_leica.cpp LIBS hull_model
 install(TARGETS hull_modelling_leica
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
-  RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
-)
+  RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 

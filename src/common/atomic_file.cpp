@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "hull_modelling/common/error.h"
+#include "hull_modelling/common/file_path.h"
 
 namespace hull_modelling {
 namespace common {
@@ -18,13 +19,6 @@ namespace common {
 namespace {
 
 std::string errnoText() { return std::strerror(errno); }
-
-std::string folderOf(const std::string& path) {
-  const size_t slash = path.find_last_of('/');
-  if (slash == std::string::npos) return ".";
-  if (slash == 0) return "/";
-  return path.substr(0, slash);
-}
 
 }  // namespace
 
@@ -63,7 +57,7 @@ void writeFileAtomically(const std::string& path, const std::function<void(std::
     std::remove(tmp.c_str());
     throw;
   }
-  const int dir_fd = ::open(folderOf(path).c_str(), O_RDONLY | O_DIRECTORY);
+  const int dir_fd = ::open(parentFolder(path).c_str(), O_RDONLY | O_DIRECTORY);
   if (dir_fd >= 0) {
     ::fsync(dir_fd);
     ::close(dir_fd);

@@ -14,6 +14,7 @@
 #include <map>
 
 #include "hull_modelling/common/error.h"
+#include "hull_modelling/common/file_path.h"
 #include "hull_modelling/leica/export.h"
 
 namespace hull_modelling {
@@ -321,13 +322,6 @@ class Parser {
   std::map<std::string, size_t> index_;
 };
 
-std::string folderOf(const std::string& path) {
-  const size_t slash = path.find_last_of('/');
-  if (slash == std::string::npos) return ".";
-  if (slash == 0) return "/";
-  return path.substr(0, slash);
-}
-
 }  // namespace
 
 Export parseExportXml(const std::string& text, const std::string& folder, const std::string& name) {
@@ -339,7 +333,7 @@ Export readExport(const std::string& xml_path, const ReadOptions& options) {
   if (!in) throw common::IoError(xml_path + ": cannot open: " + std::strerror(errno));
   const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   if (in.bad()) throw common::IoError(xml_path + ": read failed");
-  Export data = parseExportXml(text, folderOf(xml_path), xml_path);
+  Export data = parseExportXml(text, common::parentFolder(xml_path), xml_path);
   if (!options.only_scan.empty() && data.findScan(options.only_scan).second == nullptr) {
     std::string names;
     for (const InstrumentSetup& setup : data.setups) {

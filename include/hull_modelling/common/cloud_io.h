@@ -2,6 +2,7 @@
 
 #include <string>
 
+#include "hull_modelling/common/file_path.h"
 #include "hull_modelling/common/point_cloud.h"
 
 namespace hull_modelling {
@@ -10,9 +11,6 @@ namespace common {
 /// Reads the points of a .ply (vertices) or .pcd file, chosen by extension.
 /// Throws IoError or FormatError.
 PointCloud readCloud(const std::string& path);
-
-/// Lower-case extension of a path including the dot ("" when there is none).
-std::string fileExtension(const std::string& path);
 
 }  // namespace common
 }  // namespace hull_modelling

@@ -209,3 +209,9 @@ TEST(PlyIo, ReadCloudChoosesTheReaderByExtension) {
   EXPECT_EQ(fileExtension("/x.y/z"), "");
   EXPECT_EQ(fileExtension("a/b.Pcd"), ".pcd");
 }
+
+TEST(FilePath, ParentFolder) {
+  EXPECT_EQ(parentFolder("a/b/c.ply"), "a/b");
+  EXPECT_EQ(parentFolder("c.ply"), ".");
+  EXPECT_EQ(parentFolder("/c.ply"), "/");
+}

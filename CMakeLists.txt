@@ -268,6 +268,22 @@ if(CATKIN_ENABLE_TESTING)
 endif()
 # --- end of module: odometry
 
+# --- module: tsdf (TSDF layer, integration, ICP, ESDF, marching cubes)
+add_library(hull_modelling_tsdf
+  src/tsdf/layer.cpp
+)
+target_include_directories(hull_modelling_tsdf PUBLIC include)
+target_link_libraries(hull_modelling_tsdf PUBLIC hull_modelling_common)
+install(TARGETS hull_modelling_tsdf
+  ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+hull_modelling_add_test(test_tsdf
+  SOURCES
+    test/unit/tsdf/test_layer.cpp
+  LIBS hull_modelling_tsdf)
+# --- end of module: tsdf
+
 # --- module: leica
 find_package(tinyxml2 REQUIRED)
 find_package(Threads REQUIRED)

@@ -1,0 +1,103 @@
+#pragma once
+
+// The TSDF layer: voxels grouped in cubic blocks, blocks allocated on demand in a
+// hash map, so memory grows with the observed surface, not with a bounding box.
+//
+// Indices: a voxel's global index g is floor(p / voxel_size) per axis; its block
+// is floor(g / voxels_per_side) and its local index g - block * voxels_per_side.
+// Voxel g covers [g, g + 1) * voxel_size; its centre is (g + 0.5) * voxel_size.
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <unordered_map>
+#include <vector>
+
+#include <Eigen/Core>
+
+namespace hull_modelling {
+namespace tsdf {
+
+struct TsdfVoxel {
+  float distance = 0.0f;  ///< signed distance to the surface, m (positive in front)
+  float weight = 0.0f;    ///< 0: never observed
+  float intensity = 0.0f;
+  uint8_t r = 0, g = 0, b = 0;
+};
+
+using Index3 = Eigen::Vector3i;
+
+struct Index3Hash {
+  size_t operator()(const Index3& i) const {
+    return static_cast<size_t>(i.x()) * 73856093u ^ static_cast<size_t>(i.y()) * 19349669u ^
+           static_cast<size_t>(i.z()) * 83492791u;
+  }
+};
+
+class Block {
+ public:
+  Block(const Index3& index, int voxels_per_side, float voxel_size);
+
+  const Index3& index() const { return index_; }
+  int voxelsPerSide() const { return voxels_per_side_; }
+  /// The corner of the block with the smallest coordinates, m.
+  Eigen::Vector3f origin() const { return origin_; }
+
+  size_t linear(const Index3& local) const {
+    return (static_cast<size_t>(local.z()) * voxels_per_side_ + local.y()) * voxels_per_side_ +
+           local.x();
+  }
+  TsdfVoxel& voxel(const Index3& local) { return voxels_[linear(local)]; }
+  const TsdfVoxel& voxel(const Index3& local) const { return voxels_[linear(local)]; }
+  std::vector<TsdfVoxel>& voxels() { return voxels_; }
+  const std::vector<TsdfVoxel>& voxels() const { return voxels_; }
+
+  /// Set when a voxel of the block changes; cleared by whoever consumes it (the mesher).
+  bool updated = false;
+
+ private:
+  Index3 index_;
+  int voxels_per_side_;
+  Eigen::Vector3f origin_;
+  std::vector<TsdfVoxel> voxels_;
+};
+
+class TsdfLayer {
+ public:
+  /// Throws std::invalid_argument unless voxel_size > 0 and voxels_per_side >= 2.
+  explicit TsdfLayer(float voxel_size, int voxels_per_side = 16);
+
+  float voxelSize() const { return voxel_size_; }
+  int voxelsPerSide() const { return voxels_per_side_; }
+  float blockSize() const { return voxel_size_ * voxels_per_side_; }
+
+  Index3 globalIndexOf(const Eigen::Vector3f& p) const;
+  Index3 blockIndexOfGlobal(const Index3& global) const;
+  Index3 localIndexOfGlobal(const Index3& global) const;
+  Eigen::Vector3f voxelCentre(const Index3& global) const;
+
+  Block* block(const Index3& block_index);
+  const Block* block(const Index3& block_index) const;
+  Block& allocateBlock(const Index3& block_index);
+
+  /// The voxel with that global index, or nullptr when its block is not allocated
+  /// (unless `allocate`).
+  TsdfVoxel* voxel(const Index3& global, bool allocate = false);
+  const TsdfVoxel* voxel(const Index3& global) const;
+
+  size_t blockCount() const { return blocks_.size(); }
+  size_t memoryBytes() const;
+  std::vector<Index3> blockIndices() const;
+  /// Indices of the blocks whose `updated` flag is set.
+  std::vector<Index3> updatedBlocks() const;
+  void clearUpdated();
+  void clear() { blocks_.clear(); }
+
+ private:
+  float voxel_size_;
+  int voxels_per_side_;
+  std::unordered_map<Index3, std::unique_ptr<Block>, Index3Hash> blocks_;
+};
+
+}  // namespace tsdf
+}  // namespace hull_modelling

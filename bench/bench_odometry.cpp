@@ -33,7 +33,9 @@ double percentile(std::vector<double> v, double p) {
 
 class Sink : public sim::SurveySink {
  public:
-  explicit Sink(std::vector<Variant>* variants) : variants_(variants) {}
+  Sink(std::vector<Variant>* variants, const sim::World* world,
+       const sim::VesselMotionConfig* motion)
+      : variants_(variants), world_(world), motion_(motion) {}
   void lidarSweep(const std::string&, const common::PointCloud& sweep) override {
     for (Variant& v : *variants_) {
       v.times.push_back(v.odom->process(sweep).seconds);
@@ -43,11 +45,16 @@ class Sink : public sim::SurveySink {
   void odometry(const std::string&, double, const Eigen::Isometry3d&) override {}
   void groundTruth(const std::string&, double stamp, const Eigen::Isometry3d& p) override {
     truth.push_back(common::StampedPose::fromTransform(stamp, p));
+    earth_truth.push_back(
+        common::StampedPose::fromTransform(stamp, sim::earthTHull(*world_, *motion_, stamp) * p));
   }
-  common::Trajectory truth;
+  common::Trajectory truth;        ///< in `hull`, which moves with the tide and the waves
+  common::Trajectory earth_truth;  ///< in `earth`, where the quays and the ground stand
 
  private:
   std::vector<Variant>* variants_;
+  const sim::World* world_;
+  const sim::VesselMotionConfig* motion_;
 };
 
 }  // namespace
@@ -71,13 +78,20 @@ int main(int argc, char** argv) {
       variants.push_back(Variant{
           planes ? "edges+planes" : "edges", std::make_unique<odometry::LidarOdometry>(oc), {}});
     }
-    Sink sink(&variants);
-    sim::SurveySimulator(config).run(sink);
+    sim::SurveySimulator simulator(config);
+    Sink sink(&variants, &simulator.world(), &config.motion);
+    simulator.run(sink);
     for (Variant& v : variants) {
+      // The LiDAR sees mostly the static surroundings (quays, ground, cranes) and
+      // the structure, which moves a few centimetres with the waves: the error is
+      // measured against the trajectory in `earth`, and reported in `hull` too.
       const common::TrajectoryError e =
+          common::absoluteTrajectoryError(v.odom->trajectory(), sink.earth_truth);
+      const common::TrajectoryError in_hull =
           common::absoluteTrajectoryError(v.odom->trajectory(), sink.truth);
       const std::string p = "odometry." + world + "." + v.name + ".";
       bench::info(p + "distance", e.path_length, "m");
+      bench::info(p + "ate_rmse_in_hull_frame", in_hull.rmse, "m");
       const bool ate = bench::report(p + "ate_rmse", e.rmse, "m", 0.10, false);
       const bool rel = bench::report(
           p + "ate_percent", 100.0 * e.rmse / std::max(1e-9, e.path_length), "%", 0.3, false);

@@ -190,7 +190,7 @@ void LidarOdometry::mappingLoop() {
 
 size_t LidarOdometry::solve(const std::vector<Eigen::Vector3f>& edges,
                             const std::vector<Eigen::Vector3f>& planes, const LocalMaps& maps,
-                            const Eigen::Isometry3d& prior, double prior_scale,
+                            const Eigen::Isometry3d& prior, double prior_scale, int passes,
                             Eigen::Isometry3d* pose) const {
   const OdometryConfig& c = config_;
   Eigen::Quaterniond q(pose->rotation());
@@ -201,7 +201,7 @@ size_t LidarOdometry::solve(const std::vector<Eigen::Vector3f>& edges,
   std::vector<float> d2(k);
   const float max_d2 = static_cast<float>(c.max_neighbour_distance * c.max_neighbour_distance);
   size_t used = 0;
-  for (int pass = 0; pass < std::max(1, c.association_passes); ++pass) {
+  for (int pass = 0; pass < std::max(1, passes); ++pass) {
     ceres::Problem::Options problem_options;
     problem_options.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
     problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
@@ -352,7 +352,8 @@ OdometryResult LidarOdometry::process(const common::PointCloud& sweep) {
     result.message = "only " + std::to_string(edges.size()) + " edges (at least " +
                      std::to_string(c.min_edges) + " needed); following the motion prior";
   } else {
-    result.correspondences = solve(edges, planes, maps, predicted, prior_scale, &pose);
+    result.correspondences =
+        solve(edges, planes, maps, predicted, prior_scale, c.association_passes, &pose);
     if (c.deskew && dt > 0) {
       // Deskew with the motion just found. After the second sweep, the first one
       // (mapped raw) is deskewed with the same velocity and the second sweep is
@@ -369,8 +370,16 @@ OdometryResult LidarOdometry::process(const common::PointCloud& sweep) {
         LocalMaps initial;
         initial.edges = std::make_shared<LocalMap>(first_edges);
         initial.planes = std::make_shared<LocalMap>(first_planes);
-        result.correspondences = solve(edges, planes, initial, predicted, prior_scale, &pose);
+        result.correspondences =
+            solve(edges, planes, initial, predicted, prior_scale, c.association_passes, &pose);
         replace_map = true;
+      } else if (c.refine_after_deskew &&
+                 (found.translation() - step.translation()).norm() > 0.005) {
+        // The motion differs from the prediction used to deskew: register again.
+        result.correspondences = solve(edges, planes, maps, predicted, prior_scale, 1, &pose);
+        const Eigen::Isometry3d again = sensor_poses_.back().inverse() * pose;
+        deskew(features.edges, features.edge_times, again, &edges);
+        deskew(features.planes, features.plane_times, again, &planes);
       }
     }
     result.status = OdometryResult::Status::kTracking;

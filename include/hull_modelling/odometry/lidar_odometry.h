@@ -54,6 +54,9 @@ struct OdometryConfig {
   double prior_rotation_sigma = 0.01;     ///< rad
   size_t min_edges = 40;                  ///< fewer edges: warn and follow the motion prior
   bool deskew = true;
+  /// Register once more (one association pass) after deskewing with the motion
+  /// found, when it differs from the predicted one by more than 5 mm.
+  bool refine_after_deskew = true;
   int threads = 1;  ///< Ceres threads
 };
 
@@ -109,7 +112,8 @@ class LidarOdometry {
   };
   size_t solve(const std::vector<Eigen::Vector3f>& edges,
                const std::vector<Eigen::Vector3f>& planes, const LocalMaps& maps,
-               const Eigen::Isometry3d& prior, double prior_scale, Eigen::Isometry3d* pose) const;
+               const Eigen::Isometry3d& prior, double prior_scale, int passes,
+               Eigen::Isometry3d* pose) const;
   void runJob(const Job& job);
   void mappingLoop();
   LocalMaps currentLocalMaps() const;

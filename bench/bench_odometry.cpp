@@ -5,6 +5,8 @@
 //            median time per 64x1024 sweep < 15 ms, 95th percentile < 30 ms (one core;
 //            the map update runs in its own thread, as in the node, and is not timed).
 
+#include <time.h>
+
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
@@ -26,6 +28,12 @@ struct Variant {
   std::vector<double> times;
 };
 
+double threadSeconds() {
+  timespec t;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return t.tv_sec + 1e-9 * t.tv_nsec;
+}
+
 double percentile(std::vector<double> v, double p) {
   if (v.empty()) return 0.0;
   std::sort(v.begin(), v.end());
@@ -39,7 +47,10 @@ class Sink : public sim::SurveySink {
       : variants_(variants), world_(world), motion_(motion) {}
   void lidarSweep(const std::string&, const common::PointCloud& sweep) override {
     for (Variant& v : *variants_) {
-      v.times.push_back(v.odom->process(sweep).seconds);
+      // CPU time of this thread: the odometry's own core, whatever else runs.
+      const double t0 = threadSeconds();
+      v.odom->process(sweep);
+      v.times.push_back(threadSeconds() - t0);
       v.odom->waitForMapping();  // keep the runs comparable: the map is never late
     }
   }

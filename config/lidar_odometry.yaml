@@ -23,8 +23,8 @@ vertical_fov: 0.785398  # rad; elevation span over which an unorganized cloud is
 curvature_neighbours: 5 # points on each side for the LOAM curvature (FeatureConfig::neighbours)
 sectors: 6              # sectors per scan line
 edges_per_sector: 6     # at most this many edges per sector
-curvature_threshold: 0.01  # LOAM curvature (dimensionless) above which a point is an edge
-planes: false           # also extract planar (surface) points and use point-to-plane terms
+curvature_threshold: 0.005 # LOAM curvature (dimensionless) above which a point is an edge
+planes: true            # also extract planar (surface) points and use point-to-plane terms
 planes_per_sector: 4    # planar points per sector
 plane_threshold: 0.002  # curvature (dimensionless) below which a point is planar
 occlusion_ratio: 0.1    # range jump (fraction of the range) that starts an occlusion boundary
@@ -41,19 +41,20 @@ local_map_update_sweeps: 5      # sweeps before the local map is rebuilt
 asynchronous_mapping: true      # map updates in their own thread, never delaying the pose
 
 # --- registration (OdometryConfig)
-neighbours: 5           # k nearest map points of the line (and plane) fits
+neighbours: 8           # k nearest map points of the line (and plane) fits
 max_neighbour_distance: 1.0  # m; farther neighbours give no correspondence
 linearity: 3.0          # largest / second eigenvalue of a line fit (at least)
 planarity: 0.1          # smallest / second eigenvalue of a plane fit (at most)
 max_fit_spread: 0.05    # m; standard deviation across a fitted line or plane (at most)
 min_fit_extent: 0.1     # m; standard deviation along a fitted line or plane (at least)
-association_passes: 3   # re-association passes per sweep
+association_passes: 2   # re-association passes per sweep
 solver_iterations: 8    # Ceres iterations per pass
 correspondence_sigma: 0.05  # m; expected point-to-line (plane) distance
 robust_loss: 0.1        # m; Cauchy loss scale
 near_range: 20.0        # m; a correspondence weighs 1 / (1 + range / near_range)
-prior_translation_sigma: 0.1  # m per sweep; constant-velocity motion prior
-prior_rotation_sigma: 0.02    # rad per sweep
+prior_translation_sigma: 0.03  # m per sweep; constant-velocity motion prior
+prior_rotation_sigma: 0.01    # rad per sweep
 min_edges: 40           # fewer edges: featureless, warn and follow the motion prior
 deskew: true            # deskew each sweep with the motion estimate and the per-point time
+refine_after_deskew: true  # register once more after deskewing with the motion found
 threads: 1              # Ceres threads

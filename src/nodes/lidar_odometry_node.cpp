@@ -112,6 +112,7 @@ NodeConfig readConfig(const ros::NodeHandle& nh) {
   nh.param("prior_rotation_sigma", o.prior_rotation_sigma, o.prior_rotation_sigma);
   paramSize(nh, "min_edges", &o.min_edges);
   nh.param("deskew", o.deskew, o.deskew);
+  nh.param("refine_after_deskew", o.refine_after_deskew, o.refine_after_deskew);
   nh.param("threads", o.threads, o.threads);
   return c;
 }

@@ -114,6 +114,8 @@ void addOdometryOptions(CLI::App& app, hm::odometry::OdometryConfig& o) {
       ->check(positive);
   app.add_option("--min-edges", o.min_edges, "fewer edges: follow the motion prior");
   app.add_flag("--deskew,!--no-deskew", o.deskew, "deskew sweeps with the motion estimate");
+  app.add_flag("--refine-after-deskew,!--no-refine-after-deskew", o.refine_after_deskew,
+               "register once more after deskewing with the motion found");
   app.add_option("--threads", o.threads, "Ceres threads")->check(CLI::Range(1, 64));
 }
 

@@ -45,7 +45,7 @@ struct OdometryConfig {
   /// and along its extent (at least), m.
   double max_fit_spread = 0.05;
   double min_fit_extent = 0.1;
-  int association_passes = 3;             ///< re-association passes per sweep
+  int association_passes = 2;             ///< re-association passes per sweep
   int solver_iterations = 8;              ///< Ceres iterations per pass
   double correspondence_sigma = 0.05;     ///< m, expected point-to-line/plane distance
   double robust_loss = 0.1;               ///< m, Cauchy loss scale

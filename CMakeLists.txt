@@ -271,6 +271,9 @@ endif()
 # --- module: tsdf (TSDF layer, integration, ICP, ESDF, marching cubes)
 add_library(hull_modelling_tsdf
   src/tsdf/layer.cpp
+  src/tsdf/deskew.cpp
+  src/tsdf/integrator.cpp
+  src/tsdf/io.cpp
 )
 target_include_directories(hull_modelling_tsdf PUBLIC include)
 target_link_libraries(hull_modelling_tsdf PUBLIC hull_modelling_common)
@@ -281,7 +284,11 @@ install(TARGETS hull_modelling_tsdf
 hull_modelling_add_test(test_tsdf
   SOURCES
     test/unit/tsdf/test_layer.cpp
+    test/unit/tsdf/test_integrator.cpp
   LIBS hull_modelling_tsdf)
+hull_modelling_add_benchmark(tsdf
+  SOURCES bench/bench_tsdf.cpp
+  LIBS hull_modelling_tsdf hull_modelling_sim)
 # --- end of module: tsdf
 
 # --- module: leica

@@ -1,0 +1,114 @@
+// Speed of the TSDF integration on a simulated MAV hull survey: every 64x1024
+// sweep is deskewed with the ground-truth poses and integrated (exact ray casting,
+// 2 threads, 50 m range, no carving).
+//   targets: median time per sweep (deskew included) < 20 ms at 0.15 m voxels and
+//            < 30 ms at 0.10 m on 2 cores.
+// Usage: bench_tsdf [SECONDS]  (simulated survey length, default 15)
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+#include <vector>
+
+#include "bench_support.h"
+#include "hull_modelling/common/error.h"
+#include "hull_modelling/common/trajectory.h"
+#include "hull_modelling/sim/survey.h"
+#include "hull_modelling/tsdf/deskew.h"
+#include "hull_modelling/tsdf/integrator.h"
+#include "hull_modelling/tsdf/layer.h"
+
+using namespace hull_modelling;
+
+namespace {
+
+double percentile(std::vector<double> v, double p) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, static_cast<size_t>(p * (v.size() - 1) + 0.5))];
+}
+
+// Keeps the sweeps (points and times only) and the true poses.
+class Recorder : public sim::SurveySink {
+ public:
+  void lidarSweep(const std::string&, const common::PointCloud& sweep) override {
+    common::PointCloud s;
+    s.stamp = sweep.stamp;
+    s.frame_id = sweep.frame_id;
+    s.width = sweep.width;
+    s.height = sweep.height;
+    s.points = sweep.points;
+    s.time = sweep.time;
+    s.intensity = sweep.intensity;
+    sweeps.push_back(std::move(s));
+  }
+  void odometry(const std::string&, double, const Eigen::Isometry3d&) override {}
+  void groundTruth(const std::string&, double stamp, const Eigen::Isometry3d& p) override {
+    truth.push_back(common::StampedPose::fromTransform(stamp, p));
+  }
+  std::vector<common::PointCloud> sweeps;
+  common::Trajectory truth;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const double duration = argc > 1 ? std::atof(argv[1]) : 15.0;
+  sim::SurveyConfig config;
+  config.world = "hull";
+  config.scenario = "mav";
+  config.duration = duration;
+  config.mav_camera_rate = 0.0;
+  Recorder rec;
+  sim::SurveySimulator(config).run(rec);
+  const tsdf::SensorPoseFunction hull_T_sensor =
+      tsdf::trajectoryPoseFunction(rec.truth, config.mav_T_lidar, 0.05);
+  std::printf("%zu sweeps of %ux%u over %.1f s\n", rec.sweeps.size(),
+              rec.sweeps.empty() ? 0u : rec.sweeps[0].height,
+              rec.sweeps.empty() ? 0u : rec.sweeps[0].width, duration);
+
+  bool all_met = true;
+  for (const auto& [voxel, target] : {std::pair<float, double>{0.15f, 20.0}, {0.10f, 30.0}}) {
+    tsdf::TsdfLayer layer(voxel, 16);
+    tsdf::IntegratorConfig ic;  // defaults: 3.5 voxels, 50 m, 0.55 m, 1.5 m, 2 threads
+    tsdf::TsdfIntegrator integrator(&layer, ic);
+    std::vector<double> times;
+    size_t rays = 0, updates = 0, below = 0;
+    for (const common::PointCloud& sweep : rec.sweeps) {
+      const auto t0 = std::chrono::steady_clock::now();
+      tsdf::IntegrationStats s;
+      try {
+        s = integrator.integrateSweep(sweep, hull_T_sensor);
+      } catch (const common::Error& e) {
+        std::printf("sweep at %.3f skipped: %s\n", sweep.stamp, e.what());
+        continue;
+      }
+      const auto t1 = std::chrono::steady_clock::now();
+      if (s.integrated == 0) {
+        below += s.skipped_below_height > 0;
+        continue;
+      }
+      times.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
+      rays += s.integrated;
+      updates += s.voxel_updates;
+    }
+    char name[64];
+    std::snprintf(name, sizeof name, "tsdf.voxel_%03.0fmm.", voxel * 1000.0f);
+    const std::string p = name;
+    bench::info(p + "sweeps_integrated", static_cast<double>(times.size()), "sweeps");
+    bench::info(p + "sweeps_below_height", static_cast<double>(below), "sweeps");
+    bench::info(p + "rays_per_sweep", times.empty() ? 0.0 : double(rays) / times.size(), "rays");
+    bench::info(p + "voxel_updates_per_sweep", times.empty() ? 0.0 : double(updates) / times.size(),
+                "updates");
+    const bool met = !times.empty() &&
+                     bench::report(p + "median_ms", percentile(times, 0.5), "ms", target, false);
+    if (times.empty()) bench::report(p + "median_ms", 1e9, "ms", target, false);
+    bench::info(p + "p95_ms", percentile(times, 0.95), "ms");
+    bench::info(p + "blocks", static_cast<double>(layer.blockCount()), "blocks");
+    bench::info(p + "memory_mb", layer.memoryBytes() / 1e6, "MB");
+    all_met = all_met && met;
+  }
+  return all_met ? 0 : 1;
+}

@@ -1,0 +1,126 @@
+#pragma once
+
+// Projective TSDF integration by exact ray casting (Amanatides-Woo traversal),
+// in the manner of voxblox's "simple" integrator, made for a LiDAR.
+//
+// For every point p seen from the sensor origin o, the voxels along the ray
+// within +/- truncation of p (or, when carving, all the way from o) are updated
+// with the projective signed distance sdf = |p - o| - (c - o) . (p - o) / |p - o|
+// of their centre c (positive in front of the surface) as a weighted average:
+//   D = (W * D + w * min(sdf, truncation)) / (W + w),  W = min(W + w, max_weight).
+//
+// Both cores: each thread walks the rays in input order and applies only the
+// updates of the blocks it owns (blocks are shared out by index), so every voxel
+// sees the same updates in the same order whatever the thread count, and the
+// result is bit-for-bit the same with 1 or N threads.
+
+#include <cstddef>
+#include <functional>
+#include <vector>
+
+#include <Eigen/Geometry>
+
+#include "hull_modelling/common/point_cloud.h"
+#include "hull_modelling/tsdf/layer.h"
+
+namespace hull_modelling {
+namespace tsdf {
+
+struct IntegratorConfig {
+  /// Truncation distance in voxels (truncation = truncation_voxels * voxel size).
+  float truncation_voxels = 3.5f;
+  /// Points farther than this from the sensor are dropped, m.
+  float max_range = 50.0f;
+  /// Points closer than this belong to the robot and are dropped, m (min range).
+  float robot_radius = 0.55f;
+  /// Nothing is integrated until the sensor origin first climbs above this height
+  /// (z in the world frame), so the take-off ground stays out of the model, m.
+  float height_threshold = 1.5f;
+  /// Cap on a voxel's accumulated weight (lets the map follow slow changes).
+  float max_weight = 1000.0f;
+  /// Measurement weight 1 / max(range, weight_min_range)^2: near returns count
+  /// more; the clip keeps the weight at most 1 / weight_min_range^2, m.
+  float weight_min_range = 1.0f;
+  /// Behind the surface the weight drops off linearly from one voxel behind it
+  /// to zero at -truncation.
+  bool weight_drop_off = true;
+  /// Also update (carve) the free space along the whole ray from the sensor.
+  bool carve_free_space = false;
+  /// Worker threads (>= 1).
+  int threads = 2;
+};
+
+struct IntegrationStats {
+  size_t points = 0;                ///< points given
+  size_t integrated = 0;            ///< rays cast
+  size_t skipped_invalid = 0;       ///< NaN / non-finite (or, in a sweep, invalid) points
+  size_t skipped_too_close = 0;     ///< within robot_radius
+  size_t skipped_too_far = 0;       ///< beyond max_range
+  size_t skipped_below_height = 0;  ///< points of clouds taken before the height threshold
+  size_t voxel_updates = 0;         ///< voxel updates applied
+};
+
+class TsdfIntegrator {
+ public:
+  /// world_T_sensor(t) for an absolute time t, s.
+  using PoseFunction = std::function<Eigen::Isometry3d(double)>;
+
+  /// The layer must outlive the integrator. Throws std::invalid_argument for a
+  /// null layer or a configuration out of range.
+  TsdfIntegrator(TsdfLayer* layer, const IntegratorConfig& config);
+
+  /// Integrates points given in the sensor frame, seen from the sensor at
+  /// world_T_sensor. `intensity` and `colors`, when given, hold one value per
+  /// point and are fused with the same weights.
+  IntegrationStats integrate(const Eigen::Isometry3f& world_T_sensor,
+                             const std::vector<Eigen::Vector3f>& points_sensor,
+                             const std::vector<float>* intensity = nullptr,
+                             const std::vector<common::Rgb>* colors = nullptr);
+
+  /// Integrates a LiDAR sweep with motion compensation: each point is placed with
+  /// the sensor pose at its own time (stamp + time[i]) and cast from where the
+  /// sensor was at that time. Without a time attribute every point takes the
+  /// pose at the stamp. The height threshold is checked at the stamp. Invalid
+  /// points (NaN or at the origin) are skipped and counted. Throws
+  /// common::FormatError for an attribute whose size disagrees with the points;
+  /// exceptions of the pose function propagate, before the layer is touched.
+  IntegrationStats integrateSweep(const common::PointCloud& sweep,
+                                  const PoseFunction& world_T_sensor_at);
+
+  /// Whether the sensor has been above the height threshold (integration started).
+  bool integrationStarted() const { return started_; }
+  /// Forgets that integration started (the layer itself is left alone).
+  void reset() { started_ = false; }
+
+  const IntegratorConfig& config() const { return config_; }
+  TsdfLayer* layer() const { return layer_; }
+  float truncationDistance() const { return truncation_; }
+
+ private:
+  /// One ray: the point and the sensor origin it was seen from (world frame).
+  struct Ray {
+    Eigen::Vector3f origin;
+    Eigen::Vector3f point;
+    float range;
+    float weight;
+    size_t source;  ///< index of the point in the input
+  };
+
+  /// Checks the height threshold; false (and counts) while it is not reached.
+  bool checkHeight(const Eigen::Vector3f& sensor_origin, size_t n, IntegrationStats* stats);
+  /// Range checks of one point; false (and counts) when it is dropped.
+  bool keepRange(float range, IntegrationStats* stats) const;
+  void addRay(const Eigen::Vector3f& origin, const Eigen::Vector3f& point, float range,
+              size_t source);
+  void castRays(const std::vector<float>* intensity, const std::vector<common::Rgb>* colors,
+                IntegrationStats* stats);
+
+  TsdfLayer* layer_;
+  IntegratorConfig config_;
+  float truncation_;
+  bool started_ = false;
+  std::vector<Ray, Eigen::aligned_allocator<Ray>> rays_;  ///< scratch, reused between calls
+};
+
+}  // namespace tsdf
+}  // namespace hull_modelling

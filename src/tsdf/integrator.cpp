@@ -1,0 +1,316 @@
+#include "hull_modelling/tsdf/integrator.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <mutex>
+#include <stdexcept>
+#include <string>
+#include <thread>
+#include <unordered_map>
+
+#include "hull_modelling/tsdf/deskew.h"
+
+namespace hull_modelling {
+namespace tsdf {
+
+namespace {
+
+int floorDiv(int a, int b) {
+  const int q = a / b;
+  return (a % b != 0 && ((a < 0) != (b < 0))) ? q - 1 : q;
+}
+
+int floorMod(int a, int b) { return a - floorDiv(a, b) * b; }
+
+uint8_t blendChannel(float old_weight, uint8_t old_value, float weight, uint8_t value,
+                     float total) {
+  const float v = (old_weight * old_value + weight * value) / total;
+  return static_cast<uint8_t>(std::min(255.0f, std::max(0.0f, v + 0.5f)));
+}
+
+// The per-thread part of the integration: walks every ray and applies the
+// updates of the blocks this thread owns.
+class RayCaster {
+ public:
+  struct Params {
+    float voxel_size;
+    int voxels_per_side;
+    float truncation;
+    float drop_off_epsilon;
+    bool drop_off;
+    bool carve;
+    float max_weight;
+  };
+
+  RayCaster(TsdfLayer* layer, std::mutex* layer_mutex, const Params& params, int thread,
+            int threads)
+      : layer_(layer), layer_mutex_(layer_mutex), p_(params), thread_(thread), threads_(threads) {}
+
+  size_t updates() const { return updates_; }
+
+  void cast(const Eigen::Vector3f& origin, const Eigen::Vector3f& point, float range,
+            float ray_weight, const float* intensity, const common::Rgb* color) {
+    const float inv_voxel = 1.0f / p_.voxel_size;
+    const Eigen::Vector3f dir = (point - origin) / range;
+    const float start_dist = p_.carve ? 0.0f : std::max(0.0f, range - p_.truncation);
+    const float end_dist = range + p_.truncation;
+    // The segment in voxel units.
+    const Eigen::Vector3f a = (origin + dir * start_dist) * inv_voxel;
+    const Eigen::Vector3f b = (origin + dir * end_dist) * inv_voxel;
+    const Index3 ia(static_cast<int>(std::floor(a.x())), static_cast<int>(std::floor(a.y())),
+                    static_cast<int>(std::floor(a.z())));
+    const Index3 ib(static_cast<int>(std::floor(b.x())), static_cast<int>(std::floor(b.y())),
+                    static_cast<int>(std::floor(b.z())));
+    Index3 block = blockOf(ia);
+    // A segment whose ends lie in one (convex) block stays in it.
+    if (threads_ > 1 && owner(block) != thread_ && block == blockOf(ib)) return;
+
+    const Eigen::Vector3f d = b - a;
+    int step[3];
+    float t_max[3];
+    float t_delta[3];
+    for (int k = 0; k < 3; ++k) {
+      if (d[k] > 0.0f) {
+        step[k] = 1;
+        t_delta[k] = 1.0f / d[k];
+        t_max[k] = (static_cast<float>(ia[k]) + 1.0f - a[k]) * t_delta[k];
+      } else if (d[k] < 0.0f) {
+        step[k] = -1;
+        t_delta[k] = -1.0f / d[k];
+        t_max[k] = (a[k] - static_cast<float>(ia[k])) * t_delta[k];
+      } else {
+        step[k] = 0;
+        t_delta[k] = std::numeric_limits<float>::infinity();
+        t_max[k] = std::numeric_limits<float>::infinity();
+      }
+    }
+    // Exactly one step per voxel border crossed between the two ends.
+    const int steps = (ib - ia).cwiseAbs().sum();
+
+    const int n = p_.voxels_per_side;
+    Index3 global = ia;
+    Index3 local = ia - block * n;
+    bool owned = owner(block) == thread_;
+    Block* blk = nullptr;
+    const float origin_proj = origin.dot(dir);
+    for (int i = 0;; ++i) {
+      if (owned) {
+        const Eigen::Vector3f centre =
+            (global.cast<float>() + Eigen::Vector3f::Constant(0.5f)) * p_.voxel_size;
+        const float sdf = range - (centre.dot(dir) - origin_proj);
+        if (sdf >= -p_.truncation) {
+          float w = ray_weight;
+          if (p_.drop_off && sdf < -p_.drop_off_epsilon) {
+            w *= (p_.truncation + sdf) / (p_.truncation - p_.drop_off_epsilon);
+          }
+          if (w > 0.0f) {
+            if (blk == nullptr) blk = blockFor(block);
+            update(&blk->voxel(local), std::min(sdf, p_.truncation), w, intensity, color);
+            blk->updated = true;
+          }
+        }
+      }
+      if (i == steps) break;
+      int axis = t_max[0] < t_max[1] ? 0 : 1;
+      if (t_max[2] < t_max[axis]) axis = 2;
+      global[axis] += step[axis];
+      local[axis] += step[axis];
+      t_max[axis] += t_delta[axis];
+      if (local[axis] == n || local[axis] < 0) {
+        local[axis] -= step[axis] * n;
+        block[axis] += step[axis];
+        owned = owner(block) == thread_;
+        blk = nullptr;
+      }
+    }
+  }
+
+ private:
+  Index3 blockOf(const Index3& g) const {
+    const int n = p_.voxels_per_side;
+    return Index3(floorDiv(g.x(), n), floorDiv(g.y(), n), floorDiv(g.z(), n));
+  }
+
+  int owner(const Index3& block) const {
+    return threads_ == 1 ? 0 : floorMod(block.x() + block.y() + block.z(), threads_);
+  }
+
+  Block* blockFor(const Index3& index) {
+    const auto it = blocks_.find(index);
+    if (it != blocks_.end()) return it->second;
+    Block* blk;
+    {
+      std::lock_guard<std::mutex> lock(*layer_mutex_);
+      blk = &layer_->allocateBlock(index);
+    }
+    blocks_.emplace(index, blk);
+    return blk;
+  }
+
+  void update(TsdfVoxel* v, float tsdf, float w, const float* intensity, const common::Rgb* color) {
+    const float old_weight = v->weight;
+    const float total = old_weight + w;
+    v->distance = (old_weight * v->distance + w * tsdf) / total;
+    if (intensity != nullptr) {
+      v->intensity = (old_weight * v->intensity + w * *intensity) / total;
+    }
+    if (color != nullptr) {
+      v->r = blendChannel(old_weight, v->r, w, color->r, total);
+      v->g = blendChannel(old_weight, v->g, w, color->g, total);
+      v->b = blendChannel(old_weight, v->b, w, color->b, total);
+    }
+    v->weight = std::min(total, p_.max_weight);
+    ++updates_;
+  }
+
+  TsdfLayer* layer_;
+  std::mutex* layer_mutex_;
+  Params p_;
+  int thread_;
+  int threads_;
+  std::unordered_map<Index3, Block*, Index3Hash> blocks_;  ///< owned blocks met so far
+  size_t updates_ = 0;
+};
+
+}  // namespace
+
+TsdfIntegrator::TsdfIntegrator(TsdfLayer* layer, const IntegratorConfig& config)
+    : layer_(layer), config_(config) {
+  if (layer_ == nullptr) throw std::invalid_argument("TSDF integrator: no layer");
+  if (!(config_.truncation_voxels > 0.0f) || !(config_.max_range > 0.0f) ||
+      !(config_.robot_radius >= 0.0f) || !(config_.max_weight > 0.0f) ||
+      !(config_.weight_min_range > 0.0f) || std::isnan(config_.height_threshold) ||
+      config_.threads < 1) {
+    throw std::invalid_argument(
+        "TSDF integrator: truncation_voxels, max_range, max_weight and weight_min_range must be "
+        "positive, robot_radius non-negative, height_threshold a number and threads >= 1");
+  }
+  truncation_ = config_.truncation_voxels * layer_->voxelSize();
+}
+
+bool TsdfIntegrator::checkHeight(const Eigen::Vector3f& sensor_origin, size_t n,
+                                 IntegrationStats* stats) {
+  if (!started_ && sensor_origin.z() > config_.height_threshold) started_ = true;
+  if (!started_) stats->skipped_below_height += n;
+  return started_;
+}
+
+bool TsdfIntegrator::keepRange(float range, IntegrationStats* stats) const {
+  // A ray needs a direction: a zero range counts as too close even with no radius.
+  if (!(range > 0.0f) || range < config_.robot_radius) {
+    ++stats->skipped_too_close;
+    return false;
+  }
+  if (range > config_.max_range) {
+    ++stats->skipped_too_far;
+    return false;
+  }
+  return true;
+}
+
+void TsdfIntegrator::addRay(const Eigen::Vector3f& origin, const Eigen::Vector3f& point,
+                            float range, size_t source) {
+  const float r = std::max(range, config_.weight_min_range);
+  rays_.push_back(Ray{origin, point, range, 1.0f / (r * r), source});
+}
+
+IntegrationStats TsdfIntegrator::integrate(const Eigen::Isometry3f& world_T_sensor,
+                                           const std::vector<Eigen::Vector3f>& points_sensor,
+                                           const std::vector<float>* intensity,
+                                           const std::vector<common::Rgb>* colors) {
+  const size_t n = points_sensor.size();
+  if ((intensity != nullptr && intensity->size() != n) ||
+      (colors != nullptr && colors->size() != n)) {
+    throw std::invalid_argument("TSDF integrator: " + std::to_string(n) +
+                                " points but intensity or colours of another size");
+  }
+  IntegrationStats stats;
+  stats.points = n;
+  const Eigen::Vector3f origin = world_T_sensor.translation();
+  if (!origin.allFinite() || !world_T_sensor.linear().allFinite()) {
+    throw std::invalid_argument("TSDF integrator: the sensor pose is not finite");
+  }
+  if (!checkHeight(origin, n, &stats)) return stats;
+  rays_.clear();
+  rays_.reserve(n);
+  for (size_t i = 0; i < n; ++i) {
+    const Eigen::Vector3f& p = points_sensor[i];
+    if (!p.allFinite()) {
+      ++stats.skipped_invalid;
+      continue;
+    }
+    const float range = p.norm();
+    if (!keepRange(range, &stats)) continue;
+    addRay(origin, world_T_sensor * p, range, i);
+  }
+  castRays(intensity, colors, &stats);
+  return stats;
+}
+
+IntegrationStats TsdfIntegrator::integrateSweep(const common::PointCloud& sweep,
+                                                const PoseFunction& world_T_sensor_at) {
+  sweep.validate();
+  SweepPoses poses(sweep, world_T_sensor_at);
+  IntegrationStats stats;
+  const size_t n = sweep.size();
+  stats.points = n;
+  const Eigen::Isometry3d& at_stamp = poses.atStamp();
+  if (!at_stamp.matrix().allFinite()) {
+    throw std::invalid_argument("TSDF integrator: the sensor pose at the stamp is not finite");
+  }
+  if (!checkHeight(at_stamp.translation().cast<float>(), n, &stats)) return stats;
+  rays_.clear();
+  rays_.reserve(n);
+  for (size_t i = 0; i < n; ++i) {
+    if (!sweep.isValid(i)) {
+      ++stats.skipped_invalid;
+      continue;
+    }
+    const Eigen::Vector3f& p = sweep.points[i];
+    const float range = p.norm();
+    if (!keepRange(range, &stats)) continue;
+    const Eigen::Isometry3f& world_T_sensor = poses.at(i);
+    addRay(world_T_sensor.translation(), world_T_sensor * p, range, i);
+  }
+  castRays(sweep.intensity.empty() ? nullptr : &sweep.intensity,
+           sweep.colors.empty() ? nullptr : &sweep.colors, &stats);
+  return stats;
+}
+
+void TsdfIntegrator::castRays(const std::vector<float>* intensity,
+                              const std::vector<common::Rgb>* colors, IntegrationStats* stats) {
+  stats->integrated = rays_.size();
+  if (rays_.empty()) return;
+  RayCaster::Params params;
+  params.voxel_size = layer_->voxelSize();
+  params.voxels_per_side = layer_->voxelsPerSide();
+  params.truncation = truncation_;
+  // The drop-off starts one voxel behind the surface (half the band at most).
+  params.drop_off_epsilon = std::min(params.voxel_size, 0.5f * truncation_);
+  params.drop_off = config_.weight_drop_off;
+  params.carve = config_.carve_free_space;
+  params.max_weight = config_.max_weight;
+
+  // The result does not depend on the thread count, so small clouds use one.
+  const int threads = rays_.size() < 1024 ? 1 : config_.threads;
+  std::mutex layer_mutex;
+  auto work = [&](RayCaster* caster) {
+    for (const Ray& ray : rays_) {
+      caster->cast(ray.origin, ray.point, ray.range, ray.weight,
+                   intensity ? &(*intensity)[ray.source] : nullptr,
+                   colors ? &(*colors)[ray.source] : nullptr);
+    }
+  };
+  std::vector<RayCaster> casters;
+  casters.reserve(threads);
+  for (int t = 0; t < threads; ++t) casters.emplace_back(layer_, &layer_mutex, params, t, threads);
+  std::vector<std::thread> pool;
+  for (int t = 1; t < threads; ++t) pool.emplace_back(work, &casters[t]);
+  work(&casters[0]);
+  for (std::thread& th : pool) th.join();
+  for (const RayCaster& c : casters) stats->voxel_updates += c.updates();
+}
+
+}  // namespace tsdf
+}  // namespace hull_modelling

@@ -271,6 +271,7 @@ endif()
 # --- module: tsdf (TSDF layer, integration, ICP, ESDF, marching cubes)
 add_library(hull_modelling_tsdf
   src/tsdf/layer.cpp
+  src/tsdf/mesher.cpp
   src/tsdf/deskew.cpp
   src/tsdf/integrator.cpp
   src/tsdf/io.cpp
@@ -284,11 +285,13 @@ install(TARGETS hull_modelling_tsdf
 hull_modelling_add_test(test_tsdf
   SOURCES
     test/unit/tsdf/test_layer.cpp
+    test/unit/tsdf/test_mesher.cpp
     test/unit/tsdf/test_integrator.cpp
   LIBS hull_modelling_tsdf)
 hull_modelling_add_benchmark(tsdf
   SOURCES bench/bench_tsdf.cpp
   LIBS hull_modelling_tsdf hull_modelling_sim)
+hull_modelling_add_benchmark(mesher SOURCES bench/bench_mesher.cpp LIBS hull_modelling_tsdf)
 # --- end of module: tsdf
 
 # --- module: leica

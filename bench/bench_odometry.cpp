@@ -13,6 +13,8 @@
 #include <memory>
 #include <vector>
 
+#include "hull_modelling/common/trajectory.h"
+
 #include "bench_support.h"
 #include "hull_modelling/common/trajectory_eval.h"
 #include "hull_modelling/odometry/lidar_odometry.h"
@@ -46,6 +48,19 @@ class Sink : public sim::SurveySink {
        const sim::VesselMotionConfig* motion)
       : variants_(variants), world_(world), motion_(motion) {}
   void lidarSweep(const std::string&, const common::PointCloud& sweep) override {
+    if (dump) {
+      // Valid points and their times for KISS-ICP (see scripts/kiss_icp_bench.py).
+      std::vector<float> values;
+      for (size_t i = 0; i < sweep.size(); ++i) {
+        if (!sweep.isValid(i)) continue;
+        const Eigen::Vector3f& q = sweep.points[i];
+        values.insert(values.end(), {q.x(), q.y(), q.z(), static_cast<float>(sweep.time[i])});
+      }
+      const uint32_t n = static_cast<uint32_t>(values.size() / 4);
+      std::fwrite(&n, 4, 1, dump);
+      std::fwrite(&sweep.stamp, 8, 1, dump);
+      std::fwrite(values.data(), 4, values.size(), dump);
+    }
     for (Variant& v : *variants_) {
       // CPU time of this thread: the odometry's own core, whatever else runs.
       const double t0 = threadSeconds();
@@ -60,6 +75,7 @@ class Sink : public sim::SurveySink {
     earth_truth.push_back(
         common::StampedPose::fromTransform(stamp, sim::earthTHull(*world_, *motion_, stamp) * p));
   }
+  std::FILE* dump = nullptr;       ///< sweeps for KISS-ICP, when it runs
   common::Trajectory truth;        ///< in `hull`, which moves with the tide and the waves
   common::Trajectory earth_truth;  ///< in `earth`, where the quays and the ground stand
 
@@ -106,7 +122,28 @@ int main(int argc, char** argv) {
     }
     sim::SurveySimulator simulator(config);
     Sink sink(&variants, &simulator.world(), &config.motion);
+    // KISS-ICP (a Python package in a throwaway environment that scripts/bench
+    // prepares) runs on the same sweeps when HULL_MODELLING_KISS_PYTHON is set.
+    const char* kiss_python = std::getenv("HULL_MODELLING_KISS_PYTHON");
+    const char* kiss_script = std::getenv("HULL_MODELLING_KISS_SCRIPT");
+    const bool kiss = kiss_python && kiss_script && !k.waves;
+    const std::string sweeps_path = "/tmp/hull_modelling_bench_sweeps_" + k.name + ".bin";
+    const std::string truth_path = "/tmp/hull_modelling_bench_truth_" + k.name + ".tum";
+    if (kiss) sink.dump = std::fopen(sweeps_path.c_str(), "wb");
     simulator.run(sink);
+    if (sink.dump) {
+      std::fclose(sink.dump);
+      common::writeTum(truth_path, sink.earth_truth);
+      const std::string command = std::string(kiss_python) + " " + kiss_script + " " + sweeps_path +
+                                  " " + truth_path + " odometry." + k.name + ". " +
+                                  std::to_string(config.mav_T_lidar.translation().z());
+      std::fflush(stdout);
+      if (std::system(command.c_str()) != 0) std::printf("KISS-ICP failed on %s\n", k.name.c_str());
+      std::remove(sweeps_path.c_str());
+      std::remove(truth_path.c_str());
+    } else if (!k.waves) {
+      std::printf("KISS-ICP skipped (HULL_MODELLING_KISS_PYTHON not set; scripts/bench sets it)\n");
+    }
     for (Variant& v : variants) {
       // The LiDAR sees mostly the static surroundings (quays, ground, cranes) and
       // the structure, which moves a few centimetres with the waves: the error is

@@ -1,6 +1,8 @@
 // offline_model: runs the LiDAR odometry over the sweeps of a bag, in message
 // order and as fast as the CPU allows, and writes OUT/trajectory.tum (one pose
-// of base_link per sweep, stamped with the sweep's header stamp).
+// of base_link per sweep, stamped with the sweep's header stamp); then fuses the
+// deskewed sweeps into a TSDF along that trajectory (or along given poses) and
+// writes OUT/mesh_raw.ply and the map OUT/map.tsdf.
 
 #include <algorithm>
 #include <cstdio>
@@ -18,11 +20,16 @@
 #include <tf2_msgs/TFMessage.h>
 #include <CLI/CLI.hpp>
 
+#include "hull_modelling/common/ply_io.h"
 #include "hull_modelling/common/progress.h"
 #include "hull_modelling/common/timing.h"
 #include "hull_modelling/common/trajectory.h"
 #include "hull_modelling/odometry/lidar_odometry.h"
 #include "hull_modelling/ros/point_cloud_conversions.h"
+#include "hull_modelling/tsdf/deskew.h"
+#include "hull_modelling/tsdf/integrator.h"
+#include "hull_modelling/tsdf/io.h"
+#include "hull_modelling/tsdf/mesher.h"
 
 namespace hm = hull_modelling;
 
@@ -36,6 +43,11 @@ struct Options {
   std::string base_frame;  ///< empty: "<robot>/base_link"
   bool quiet = false;
   hm::odometry::OdometryConfig odometry;
+  std::string poses;  ///< TUM file of base_link poses to use instead of the odometry
+  bool tsdf = true;
+  float voxel_size = 0.15f;
+  int voxels_per_side = 16;
+  hm::tsdf::IntegratorConfig integrator;
 };
 
 void addOdometryOptions(CLI::App& app, hm::odometry::OdometryConfig& o) {
@@ -146,6 +158,54 @@ std::optional<Eigen::Isometry3d> staticExtrinsic(rosbag::Bag& bag, const std::st
   }
 }
 
+/// Fuses the bag's sweeps into a TSDF along `trajectory` (base_link poses) and
+/// writes the mesh and the map.
+void buildModel(rosbag::Bag& bag, const Options& options, const hm::common::Trajectory& trajectory,
+                const Eigen::Isometry3d& base_T_sensor) {
+  if (trajectory.size() < 2) throw std::runtime_error("fewer than two poses: no model");
+  hm::common::Stopwatch watch;
+  hm::tsdf::TsdfLayer layer(options.voxel_size, options.voxels_per_side);
+  hm::tsdf::IntegratorConfig config = options.integrator;
+  // The height threshold counts from the first pose (the take-off point).
+  config.height_threshold += static_cast<float>(
+      (trajectory.poses().front().transform() * base_T_sensor).translation().z());
+  hm::tsdf::TsdfIntegrator integrator(&layer, config);
+  // Sweeps reach 0.1 s past the last pose's stamp: allow that much extrapolation.
+  const hm::tsdf::SensorPoseFunction pose_at =
+      hm::tsdf::trajectoryPoseFunction(trajectory, base_T_sensor, 0.2);
+  rosbag::View sweeps(bag, rosbag::TopicQuery(options.topic));
+  hm::common::ProgressReporter progress("fusing", sweeps.size(), options.quiet);
+  size_t fused = 0, outside = 0;
+  for (const rosbag::MessageInstance& m : sweeps) {
+    progress.increment();
+    const auto msg = m.instantiate<sensor_msgs::PointCloud2>();
+    if (!msg) continue;
+    hm::common::PointCloud sweep;
+    try {
+      sweep = hm::conversions::fromMsg(*msg);
+    } catch (const std::exception&) {
+      continue;  // reported by the odometry pass
+    }
+    try {
+      integrator.integrateSweep(sweep, pose_at);
+      ++fused;
+    } catch (const std::runtime_error&) {
+      ++outside;  // no pose for this sweep (common::Error)
+    }
+  }
+  progress.finish();
+  hm::tsdf::saveLayer(options.out + "/map.tsdf", layer);
+  hm::tsdf::MeshIntegrator mesher(&layer);
+  mesher.update(false);
+  const hm::common::TriangleMesh mesh = mesher.combinedMesh();
+  hm::common::writePly(options.out + "/mesh_raw.ply", mesh);
+  std::printf(
+      "%zu sweeps fused (%zu without a pose) at %.2f m voxels: %zu blocks, %zu triangles "
+      "in %s/mesh_raw.ply, map in %s/map.tsdf; %.1f s\n",
+      fused, outside, options.voxel_size, layer.blockCount(), mesh.triangles.size(),
+      options.out.c_str(), options.out.c_str(), watch.seconds());
+}
+
 int run(Options& options) {
   if (!std::filesystem::is_regular_file(options.bag)) {
     throw std::runtime_error("no bag file " + options.bag);
@@ -156,6 +216,20 @@ int run(Options& options) {
   rosbag::View sweeps(bag, rosbag::TopicQuery(options.topic));
   if (sweeps.size() == 0) throw std::runtime_error("no message on " + options.topic);
 
+  if (!options.poses.empty()) {
+    // Given poses: no odometry; the extrinsic comes from the first sweep's frame.
+    const hm::common::Trajectory given = hm::common::readTum(options.poses);
+    const auto first = sweeps.begin()->instantiate<sensor_msgs::PointCloud2>();
+    if (!first) throw std::runtime_error(options.topic + " does not hold PointCloud2 messages");
+    const auto extrinsic = staticExtrinsic(bag, options.base_frame, first->header.frame_id);
+    if (!extrinsic) {
+      std::fprintf(stderr,
+                   "offline_model: warning: no %s <- %s in /tf_static; using the identity\n",
+                   options.base_frame.c_str(), first->header.frame_id.c_str());
+    }
+    buildModel(bag, options, given, extrinsic.value_or(Eigen::Isometry3d::Identity()));
+    return 0;
+  }
   hm::common::Stopwatch watch;
   std::unique_ptr<hm::odometry::LidarOdometry> odometry;
   std::string sensor_frame;
@@ -226,6 +300,9 @@ int run(Options& options) {
   odometry->waitForMapping();
   const std::string tum = options.out + "/trajectory.tum";
   hm::common::writeTum(tum, odometry->trajectory());
+  if (options.poses.empty() && options.tsdf) {
+    buildModel(bag, options, odometry->trajectory(), options.odometry.base_T_sensor);
+  }
 
   const double median = quantile(times, 0.5), p95 = quantile(times, 0.95);
   std::printf(
@@ -243,7 +320,9 @@ int run(Options& options) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"Runs the LiDAR odometry over a bag's sweeps and writes OUT/trajectory.tum."};
+  CLI::App app{
+      "Runs the LiDAR odometry over a bag's sweeps (OUT/trajectory.tum), fuses them into a TSDF "
+      "and writes OUT/mesh_raw.ply and OUT/map.tsdf."};
   app.option_defaults()->always_capture_default();
   Options options;
   options.odometry.asynchronous_mapping = false;  // reproducible by default
@@ -253,6 +332,26 @@ int main(int argc, char** argv) {
   app.add_option("--robot", options.robot, "frame prefix: <robot>/base_link");
   app.add_option("--base-frame", options.base_frame, "pose frame (default <robot>/base_link)");
   app.add_flag("--quiet", options.quiet, "no progress output");
+  app.add_option("--poses", options.poses,
+                 "TUM file of base_link poses (ground truth or another system's) to fuse the "
+                 "sweeps along, instead of the odometry");
+  app.add_flag("--tsdf,!--no-tsdf", options.tsdf, "fuse the sweeps and mesh them");
+  app.add_option("--voxel-size", options.voxel_size, "m, TSDF voxel size")
+      ->check(CLI::Range(0.01, 5.0));
+  app.add_option("--voxels-per-side", options.voxels_per_side, "voxels along a block side")
+      ->check(CLI::Range(2, 64));
+  hm::tsdf::IntegratorConfig& t = options.integrator;
+  app.add_option("--truncation-voxels", t.truncation_voxels, "truncation distance in voxels")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--max-range", t.max_range, "m; farther points are not fused")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--tsdf-robot-radius", t.robot_radius, "m; nearer points are not fused")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--height-threshold", t.height_threshold,
+                 "m above the first pose before anything is fused");
+  app.add_flag("--carve-free-space", t.carve_free_space, "update the whole ray, not only the band");
+  app.add_option("--tsdf-threads", t.threads, "threads of the integrator")
+      ->check(CLI::Range(1, 64));
   addOdometryOptions(app, options.odometry);
   try {
     app.parse(argc, argv);

@@ -2,6 +2,7 @@
 #include <sys/wait.h>
 
 #include <algorithm>
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -10,8 +11,11 @@
 #include <rosbag/view.h>
 #include <sensor_msgs/PointCloud2.h>
 
+#include "hull_modelling/common/ply_io.h"
 #include "hull_modelling/common/trajectory.h"
 #include "hull_modelling/ros/survey_writer.h"
+#include "hull_modelling/sim/world.h"
+#include "hull_modelling/tsdf/io.h"
 #include "test_support.h"
 
 using namespace hull_modelling;
@@ -104,7 +108,10 @@ TEST_F(OfflineModel, WritesOneBaseLinkPosePerSweepWithTheSweepStamps) {
   ASSERT_EQ(r.status, 0) << r.output;
   EXPECT_NE(r.output.find("20 sweeps:"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("0 skipped"), std::string::npos) << r.output;
-  EXPECT_EQ(out.list(), std::vector<std::string>{"trajectory.tum"});  // no temporary left
+  // No temporary file left behind; the MAV never climbs in 2 s, so the model is empty.
+  std::vector<std::string> files = out.list();
+  std::sort(files.begin(), files.end());
+  EXPECT_EQ(files, (std::vector<std::string>{"map.tsdf", "mesh_raw.ply", "trajectory.tum"}));
 
   const std::vector<ros::Time> stamps = sweepStamps(bag_);
   ASSERT_EQ(stamps.size(), 20u);
@@ -153,4 +160,60 @@ TEST_F(OfflineModel, WithoutTfStaticUsesTheIdentityAndSkipsAMalformedSweep) {
   EXPECT_NE(r.output.find("malformed"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("1 skipped"), std::string::npos) << r.output;
   EXPECT_EQ(common::readTum(out.file("model/trajectory.tum")).size(), sweeps - 1);
+}
+
+TEST(OfflineModelTsdf, FusesAlongGivenPosesIntoAMapWhoseSurfaceIsTheQuay) {
+  // 6 s of the MAV climbing from the quay, the ship held still so that the quay
+  // does not move in `hull`.
+  TempDir dir;
+  sim::SurveyConfig c;
+  c.world = "hull";
+  c.scenario = "mav";
+  c.duration = 6.0;
+  c.lidar.rows = 32;
+  c.lidar.columns = 512;
+  c.mav_camera_rate = 0.0;
+  c.motion = sim::VesselMotionConfig();
+  c.motion.tide_amplitude = c.motion.heave_amplitude = 0.0;
+  c.motion.roll_amplitude = c.motion.pitch_amplitude = 0.0;
+  conversions::SurveyWriteOptions o;
+  o.cloud_spacing = 2.0;
+  o.quiet = true;
+  const std::string bag = conversions::writeSurvey(c, dir.path(), o).bag_path;
+  TempDir out;
+  const ToolRun r = run("--bag " + bag + " --out " + out.path() + " --poses " +
+                        dir.file("ground_truth/mav.tum") + " --voxel-size 0.1 --quiet");
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("sweeps fused"), std::string::npos) << r.output;
+  const common::TriangleMesh mesh = common::readPly(out.file("mesh_raw.ply"));
+  EXPECT_GT(mesh.triangles.size(), 1000u);
+  const tsdf::TsdfLayer layer = tsdf::loadLayer(out.file("map.tsdf"));
+  EXPECT_FLOAT_EQ(layer.voxelSize(), 0.1f);
+  // Down a vertical 8 m from the take-off pad (nearer, the LiDAR's lowest beam
+  // passes over the ground), the TSDF changes sign at the quay top (2.5 m above
+  // the water; in `hull`, 1 m above the marker).
+  const sim::World world = sim::makeHullWorld(c.hull);
+  const Eigen::Vector3d pad_earth(0.5 * c.hull.length + 8.0 + 8.0,
+                                  0.5 * c.hull.beam * 1.05 + c.hull.quay_gap + 6.0, 0.0);
+  const Eigen::Vector3d pad = world.earth_T_hull.inverse() * pad_earth;
+  const double quay_z =
+      (world.earth_T_hull.inverse() * Eigen::Vector3d(0, 0, c.hull.quay_height)).z();
+  double crossing = NAN;
+  const tsdf::TsdfVoxel* above = nullptr;
+  Eigen::Vector3f above_centre = Eigen::Vector3f::Zero();
+  for (double z = quay_z + 1.0; z > quay_z - 1.0; z -= 0.1) {
+    const tsdf::Index3 g = layer.globalIndexOf(Eigen::Vector3d(pad.x(), pad.y(), z).cast<float>());
+    const tsdf::TsdfVoxel* v = layer.voxel(g);
+    if (v == nullptr || v->weight <= 0) continue;
+    const Eigen::Vector3f centre = layer.voxelCentre(g);
+    if (above && above->distance > 0 && v->distance <= 0) {
+      const double s = above->distance / (above->distance - v->distance);
+      crossing = above_centre.z() + s * (centre.z() - above_centre.z());
+      break;
+    }
+    above = v;
+    above_centre = centre;
+  }
+  ASSERT_TRUE(std::isfinite(crossing)) << "no zero crossing above the pad";
+  EXPECT_NEAR(crossing, quay_z, 0.05);
 }

@@ -25,7 +25,7 @@ sectors: 6              # sectors per scan line
 edges_per_sector: 6     # at most this many edges per sector
 curvature_threshold: 0.005 # LOAM curvature (dimensionless) above which a point is an edge
 planes: true            # also extract planar (surface) points and use point-to-plane terms
-planes_per_sector: 4    # planar points per sector
+planes_per_sector: 2    # planar points per sector
 plane_threshold: 0.002  # curvature (dimensionless) below which a point is planar
 occlusion_ratio: 0.1    # range jump (fraction of the range) that starts an occlusion boundary
 parallel_ratio: 0.05    # range step (fraction) to both neighbours of a beam nearly parallel to the surface
@@ -48,7 +48,7 @@ planarity: 0.1          # smallest / second eigenvalue of a plane fit (at most)
 max_fit_spread: 0.05    # m; standard deviation across a fitted line or plane (at most)
 min_fit_extent: 0.1     # m; standard deviation along a fitted line or plane (at least)
 association_passes: 2   # re-association passes per sweep
-solver_iterations: 8    # Ceres iterations per pass
+solver_iterations: 5    # Ceres iterations per pass
 correspondence_sigma: 0.05  # m; expected point-to-line (plane) distance
 robust_loss: 0.1        # m; Cauchy loss scale
 near_range: 20.0        # m; a correspondence weighs 1 / (1 + range / near_range)

@@ -26,7 +26,7 @@ struct FeatureConfig {
   int edges_per_sector = 6;
   double curvature_threshold = 0.005;  ///< LOAM curvature, dimensionless (see curvature())
   bool planes = true;                  ///< also extract planar (surface) points
-  int planes_per_sector = 4;
+  int planes_per_sector = 2;
   double plane_threshold = 0.002;
   /// A neighbour whose range differs by more than this fraction starts an
   /// occlusion boundary; the points on the far side of it are not used.

@@ -46,7 +46,7 @@ struct OdometryConfig {
   double max_fit_spread = 0.05;
   double min_fit_extent = 0.1;
   int association_passes = 2;             ///< re-association passes per sweep
-  int solver_iterations = 8;              ///< Ceres iterations per pass
+  int solver_iterations = 5;              ///< Ceres iterations per pass
   double correspondence_sigma = 0.05;     ///< m, expected point-to-line/plane distance
   double robust_loss = 0.1;               ///< m, Cauchy loss scale
   double near_range = 20.0;               ///< m; weight 1 / (1 + range / near_range)

@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <string>
@@ -15,10 +16,12 @@
 #include "bench_support.h"
 #include "hull_modelling/common/error.h"
 #include "hull_modelling/common/trajectory.h"
+#include "hull_modelling/sim/ray_caster.h"
 #include "hull_modelling/sim/survey.h"
 #include "hull_modelling/tsdf/deskew.h"
 #include "hull_modelling/tsdf/integrator.h"
 #include "hull_modelling/tsdf/layer.h"
+#include "hull_modelling/tsdf/mesher.h"
 
 using namespace hull_modelling;
 
@@ -62,7 +65,9 @@ int main(int argc, char** argv) {
   config.duration = duration;
   config.mav_camera_rate = 0.0;
   Recorder rec;
-  sim::SurveySimulator(config).run(rec);
+  sim::SurveySimulator simulator(config);
+  simulator.run(rec);
+  const sim::RayCaster caster(simulator.world());
   const tsdf::SensorPoseFunction hull_T_sensor =
       tsdf::trajectoryPoseFunction(rec.truth, config.mav_T_lidar, 0.05);
   std::printf("%zu sweeps of %ux%u over %.1f s\n", rec.sweeps.size(),
@@ -108,6 +113,24 @@ int main(int argc, char** argv) {
     bench::info(p + "p95_ms", percentile(times, 0.95), "ms");
     bench::info(p + "blocks", static_cast<double>(layer.blockCount()), "blocks");
     bench::info(p + "memory_mb", layer.memoryBytes() / 1e6, "MB");
+    // Accuracy of the mesh on the structure: distance from each vertex within
+    // 0.5 m of the true structure to its surface (the quays and the ground are
+    // not part of the ground truth and are left out).
+    tsdf::MeshIntegrator mesher(&layer);
+    mesher.update(false);
+    const common::TriangleMesh mesh = mesher.combinedMesh();
+    std::vector<double> distances;
+    for (const Eigen::Vector3f& v : mesh.vertices.points) {
+      const double d = caster.distanceToStructure(v.cast<double>(), 0.5);
+      if (std::isfinite(d)) distances.push_back(d);
+    }
+    double mean = 0.0;
+    for (double d : distances) mean += d;
+    mean = distances.empty() ? 0.0 : mean / distances.size();
+    bench::info(p + "mesh_vertices_on_structure", static_cast<double>(distances.size()),
+                "vertices");
+    bench::info(p + "mesh_mean_distance", mean, "m");
+    bench::info(p + "mesh_p95_distance", percentile(distances, 0.95), "m");
     all_met = all_met && met;
   }
   return all_met ? 0 : 1;

@@ -44,6 +44,10 @@ class RayCaster {
   RayHit cast(const Eigen::Vector3d& origin, const Eigen::Vector3d& direction, double t_min,
               double t_max, WaterMode water = WaterMode::kIgnore) const;
 
+  /// Distance from a point in `hull` to the nearest point of the structure's
+  /// surface (exact point-to-triangle), or infinity beyond `max_distance`.
+  double distanceToStructure(const Eigen::Vector3d& point_hull, double max_distance) const;
+
   const World& world() const { return world_; }
 
  private:

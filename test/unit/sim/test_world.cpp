@@ -106,3 +106,14 @@ TEST(SampleSurface, DensityFollowsTheArea) {
   const auto again = sampleSurface(w.structure, 0.5, 3);
   EXPECT_EQ(again.points[100], cloud.points[100]);
 }
+
+TEST(RayCaster, DistanceToTheStructureIsThePointToTriangleDistance) {
+  const World w = makeHullWorld();
+  RayCaster caster(w);
+  // The marker plate is the origin of `hull`; its outward normal is the tag's -z.
+  const Eigen::Isometry3d& tag = w.marker.hull_T_tag;
+  EXPECT_NEAR(caster.distanceToStructure(tag * Eigen::Vector3d(0, 0, -1.0), 5.0), 1.0, 1e-4);
+  EXPECT_NEAR(caster.distanceToStructure(tag * Eigen::Vector3d(0.1, -0.1, -0.3), 5.0), 0.3, 1e-4);
+  EXPECT_NEAR(caster.distanceToStructure(Eigen::Vector3d(0, 0, 0), 5.0), 0.0, 1e-4);
+  EXPECT_TRUE(std::isinf(caster.distanceToStructure(Eigen::Vector3d(0, -30, 0), 5.0)));
+}

@@ -16,6 +16,7 @@
 #include "hull_modelling/common/trajectory.h"
 
 #include "bench_support.h"
+#include "hull_modelling/common/timing.h"
 #include "hull_modelling/common/trajectory_eval.h"
 #include "hull_modelling/odometry/lidar_odometry.h"
 #include "hull_modelling/sim/survey.h"
@@ -34,12 +35,6 @@ double threadSeconds() {
   timespec t;
   clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
   return t.tv_sec + 1e-9 * t.tv_nsec;
-}
-
-double percentile(std::vector<double> v, double p) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  return v[std::min(v.size() - 1, static_cast<size_t>(p * (v.size() - 1) + 0.5))];
 }
 
 class Sink : public sim::SurveySink {
@@ -169,8 +164,8 @@ int main(int argc, char** argv) {
       const bool ate = check("ate_rmse", e.rmse, "m", 0.10);
       const bool rel =
           check("ate_percent", 100.0 * e.rmse / std::max(1e-9, e.path_length), "%", 0.3);
-      const bool med = check("median_ms", 1e3 * percentile(v.times, 0.5), "ms", 15.0);
-      const bool p95 = check("p95_ms", 1e3 * percentile(v.times, 0.95), "ms", 30.0);
+      const bool med = check("median_ms", 1e3 * common::percentile(v.times, 0.5), "ms", 15.0);
+      const bool p95 = check("p95_ms", 1e3 * common::percentile(v.times, 0.95), "ms", 30.0);
       all_met = all_met && ate && rel && med && p95;
     }
   }

@@ -15,6 +15,7 @@
 
 #include "bench_support.h"
 #include "hull_modelling/common/error.h"
+#include "hull_modelling/common/timing.h"
 #include "hull_modelling/common/trajectory.h"
 #include "hull_modelling/sim/ray_caster.h"
 #include "hull_modelling/sim/survey.h"
@@ -26,12 +27,6 @@
 using namespace hull_modelling;
 
 namespace {
-
-double percentile(std::vector<double> v, double p) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  return v[std::min(v.size() - 1, static_cast<size_t>(p * (v.size() - 1) + 0.5))];
-}
 
 // Keeps the sweeps (points and times only) and the true poses.
 class Recorder : public sim::SurveySink {
@@ -107,10 +102,11 @@ int main(int argc, char** argv) {
     bench::info(p + "rays_per_sweep", times.empty() ? 0.0 : double(rays) / times.size(), "rays");
     bench::info(p + "voxel_updates_per_sweep", times.empty() ? 0.0 : double(updates) / times.size(),
                 "updates");
-    const bool met = !times.empty() &&
-                     bench::report(p + "median_ms", percentile(times, 0.5), "ms", target, false);
+    const bool met =
+        !times.empty() &&
+        bench::report(p + "median_ms", common::percentile(times, 0.5), "ms", target, false);
     if (times.empty()) bench::report(p + "median_ms", 1e9, "ms", target, false);
-    bench::info(p + "p95_ms", percentile(times, 0.95), "ms");
+    bench::info(p + "p95_ms", common::percentile(times, 0.95), "ms");
     bench::info(p + "blocks", static_cast<double>(layer.blockCount()), "blocks");
     bench::info(p + "memory_mb", layer.memoryBytes() / 1e6, "MB");
     // Accuracy of the mesh on the structure: distance from each vertex within
@@ -130,7 +126,7 @@ int main(int argc, char** argv) {
     bench::info(p + "mesh_vertices_on_structure", static_cast<double>(distances.size()),
                 "vertices");
     bench::info(p + "mesh_mean_distance", mean, "m");
-    bench::info(p + "mesh_p95_distance", percentile(distances, 0.95), "m");
+    bench::info(p + "mesh_p95_distance", common::percentile(distances, 0.95), "m");
     all_met = all_met && met;
   }
   return all_met ? 0 : 1;

@@ -2,8 +2,10 @@
 
 // Helpers shared by the tests: temporary folders and the shared recordings.
 
+#include <stdio.h>
 #include <stdlib.h>
 #include <sys/stat.h>
+#include <sys/wait.h>
 
 #include <filesystem>
 #include <fstream>
@@ -64,6 +66,24 @@ inline std::string dataPath(const std::string& relative) {
 inline bool fileExists(const std::string& path) {
   struct stat st;
   return ::stat(path.c_str(), &st) == 0;
+}
+
+struct CommandResult {
+  int status = -1;     ///< exit status, -1 when the command did not exit normally
+  std::string output;  ///< stdout and stderr together
+};
+
+/// Runs a shell command and collects its output.
+inline CommandResult runCommand(const std::string& command) {
+  CommandResult r;
+  FILE* pipe = ::popen((command + " 2>&1").c_str(), "r");
+  if (pipe == nullptr) return r;
+  char buffer[4096];
+  size_t n;
+  while ((n = std::fread(buffer, 1, sizeof(buffer), pipe)) > 0) r.output.append(buffer, n);
+  const int status = ::pclose(pipe);
+  r.status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
 }
 
 }  // namespace test

@@ -6,6 +6,13 @@
 namespace hull_modelling {
 namespace common {
 
+double percentile(std::vector<double> values, double p) {
+  if (values.empty()) return 0.0;
+  const size_t i = std::min(values.size() - 1, static_cast<size_t>(p * (values.size() - 1) + 0.5));
+  std::nth_element(values.begin(), values.begin() + i, values.end());
+  return values[i];
+}
+
 void TimingStats::add(const std::string& name, double seconds) {
   std::lock_guard<std::mutex> lock(mutex_);
   Entry& e = entries_[name];

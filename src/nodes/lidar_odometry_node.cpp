@@ -451,11 +451,7 @@ class LidarOdometryNode {
       std::lock_guard<std::mutex> lock(stats_mutex_);
       times.swap(times_);
     }
-    double median = 0.0;
-    if (!times.empty()) {
-      std::nth_element(times.begin(), times.begin() + times.size() / 2, times.end());
-      median = times[times.size() / 2];
-    }
+    const double median = common::percentile(times, 0.5);
     size_t dropped;
     {
       std::lock_guard<std::mutex> lock(queue_mutex_);

@@ -334,7 +334,7 @@ SurveyWriteResult writeLeica(const sim::SurveyConfig& config, const std::string&
   result.scan_points = survey.scanPointCount();
   const std::string gt = out_dir + "/ground_truth";
   std::filesystem::create_directories(gt);
-  writeGroundTruth(config, world, gt, options);
+  if (options.write_model) writeGroundTruth(config, world, gt, options);
   return result;
 }
 
@@ -387,7 +387,7 @@ SurveyWriteResult writeSurvey(const sim::SurveyConfig& config, const std::string
   std::filesystem::rename(tmp_path, result.bag_path);
   common::writeTum(gt + "/" + robot + ".tum", truth);
   common::writeTum(gt + "/" + robot + "_odom.tum", odom);
-  writeGroundTruth(config, world, gt, options);
+  if (options.write_model) writeGroundTruth(config, world, gt, options);
   return result;
 }
 

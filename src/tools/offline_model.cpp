@@ -131,14 +131,6 @@ void addOdometryOptions(CLI::App& app, hm::odometry::OdometryConfig& o) {
   app.add_option("--threads", o.threads, "Ceres threads")->check(CLI::Range(1, 64));
 }
 
-/// The p-quantile (0..1) of `values` (sorted in place).
-double quantile(std::vector<double>& values, double p) {
-  if (values.empty()) return 0.0;
-  std::sort(values.begin(), values.end());
-  const size_t i = std::min(values.size() - 1, static_cast<size_t>(p * (values.size() - 1) + 0.5));
-  return values[i];
-}
-
 /// base_frame <- sensor_frame from the bag's /tf_static, or nullopt.
 std::optional<Eigen::Isometry3d> staticExtrinsic(rosbag::Bag& bag, const std::string& base_frame,
                                                  const std::string& sensor_frame) {
@@ -304,7 +296,8 @@ int run(Options& options) {
     buildModel(bag, options, odometry->trajectory(), options.odometry.base_T_sensor);
   }
 
-  const double median = quantile(times, 0.5), p95 = quantile(times, 0.95);
+  const double median = hm::common::percentile(times, 0.5),
+               p95 = hm::common::percentile(times, 0.95);
   std::printf(
       "%zu sweeps: %zu tracked, %zu featureless, %zu skipped%s; %.1f ms median, %.1f ms 95th "
       "percentile per sweep; %.1f s in all\n",

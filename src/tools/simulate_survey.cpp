@@ -53,6 +53,7 @@ int main(int argc, char** argv) {
       hm::conversions::SurveyWriteOptions options;
       options.cloud_spacing = cloud_spacing;
       options.quiet = quiet;
+      options.write_model = s == scenarios.front();
       const auto r = hm::conversions::writeSurvey(config, out_dir, options);
       if (s == "leica") {
         std::printf("%s: %zu scan points\n", r.export_path.c_str(), r.scan_points);

@@ -16,12 +16,11 @@ namespace tsdf {
 
 namespace {
 
-int floorDiv(int a, int b) {
-  const int q = a / b;
-  return (a % b != 0 && ((a < 0) != (b < 0))) ? q - 1 : q;
+// a mod b in [0, b) for b > 0.
+int floorMod(int a, int b) {
+  const int m = a % b;
+  return m < 0 ? m + b : m;
 }
-
-int floorMod(int a, int b) { return a - floorDiv(a, b) * b; }
 
 uint8_t blendChannel(float old_weight, uint8_t old_value, float weight, uint8_t value,
                      float total) {
@@ -127,10 +126,7 @@ class RayCaster {
   }
 
  private:
-  Index3 blockOf(const Index3& g) const {
-    const int n = p_.voxels_per_side;
-    return Index3(floorDiv(g.x(), n), floorDiv(g.y(), n), floorDiv(g.z(), n));
-  }
+  Index3 blockOf(const Index3& g) const { return layer_->blockIndexOfGlobal(g); }
 
   int owner(const Index3& block) const {
     return threads_ == 1 ? 0 : floorMod(block.x() + block.y() + block.z(), threads_);

@@ -23,22 +23,10 @@ using hull_modelling::test::TempDir;
 
 namespace {
 
-struct ToolRun {
-  int status = -1;
-  std::string output;  ///< stdout and stderr
-};
+using ToolRun = test::CommandResult;
 
 ToolRun run(const std::string& args) {
-  ToolRun r;
-  const std::string command = std::string(OFFLINE_MODEL_EXE) + " " + args + " 2>&1";
-  FILE* pipe = ::popen(command.c_str(), "r");
-  if (pipe == nullptr) return r;
-  char buffer[4096];
-  size_t n;
-  while ((n = std::fread(buffer, 1, sizeof(buffer), pipe)) > 0) r.output.append(buffer, n);
-  const int status = ::pclose(pipe);
-  r.status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
+  return test::runCommand(std::string(OFFLINE_MODEL_EXE) + " " + args);
 }
 
 size_t lineCount(const std::string& text) {

@@ -44,9 +44,7 @@ conversions::SurveyWriteOptions quick() {
 }
 
 int run(const std::string& args) {
-  const int status =
-      std::system((std::string(SIMULATE_SURVEY_EXE) + " " + args + " >/dev/null 2>&1").c_str());
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return test::runCommand(std::string(SIMULATE_SURVEY_EXE) + " " + args).status;
 }
 
 }  // namespace

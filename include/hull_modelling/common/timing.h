@@ -4,6 +4,7 @@
 #include <map>
 #include <mutex>
 #include <string>
+#include <vector>
 
 namespace hull_modelling {
 namespace common {
@@ -19,6 +20,9 @@ class Stopwatch {
  private:
   std::chrono::steady_clock::time_point start_;
 };
+
+/// The p-quantile (0..1) of `values`, the nearest sample; 0 for no values.
+double percentile(std::vector<double> values, double p);
 
 /// Named timing statistics, safe to update from several threads.
 class TimingStats {

@@ -12,6 +12,9 @@ namespace conversions {
 struct SurveyWriteOptions {
   double cloud_spacing = 0.05;  ///< ground-truth cloud spacing, m
   bool quiet = false;           ///< no progress on stderr
+  /// Write the structure's mesh and cloud and the JSON files. They do not depend
+  /// on the scenario: a run of several scenarios writes them once.
+  bool write_model = true;
 };
 
 struct SurveyWriteResult {

@@ -61,3 +61,11 @@ TEST(Timing, ScopedTimerAccumulates) {
   stats.clear();
   EXPECT_TRUE(stats.entries().empty());
 }
+
+TEST(Timing, PercentileIsTheNearestSample) {
+  EXPECT_EQ(percentile({}, 0.5), 0.0);
+  EXPECT_EQ(percentile({3.0, 1.0, 2.0}, 0.5), 2.0);
+  EXPECT_EQ(percentile({4.0, 1.0, 3.0, 2.0}, 0.5), 3.0);  // index round(1.5) = 2
+  EXPECT_EQ(percentile({5.0, 1.0, 4.0, 2.0, 3.0}, 0.95), 5.0);
+  EXPECT_EQ(percentile({5.0, 1.0, 4.0, 2.0, 3.0}, 0.0), 1.0);
+}

@@ -26,6 +26,8 @@ find_package(catkin REQUIRED COMPONENTS
 )
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(CLI11 REQUIRED)
+find_package(Threads REQUIRED)
+find_package(embree 3 REQUIRED)
 if(CATKIN_ENABLE_TESTING)
   find_package(rostest REQUIRED)
 endif()
@@ -162,7 +164,6 @@ install(TARGETS hull_modelling_common hull_modelling_ros
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
 # --- module: sim (synthetic worlds and sensors with ground truth)
-find_package(embree 3 REQUIRED)
 find_package(apriltag REQUIRED)
 # Debian splits image_u8 and friends out of libapriltag into libapriltag-utils.
 find_library(APRILTAG_UTILS_LIBRARY NAMES apriltag-utils)
@@ -181,7 +182,7 @@ add_library(hull_modelling_sim
 )
 target_include_directories(hull_modelling_sim PUBLIC include)
 target_link_libraries(hull_modelling_sim PUBLIC hull_modelling_common hull_modelling_leica
-  PRIVATE embree apriltag::apriltag ${APRILTAG_UTILS_LIBRARY})
+  PRIVATE hull_modelling_mesh embree apriltag::apriltag ${APRILTAG_UTILS_LIBRARY})
 install(TARGETS hull_modelling_sim
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
@@ -294,9 +295,24 @@ hull_modelling_add_benchmark(tsdf
 hull_modelling_add_benchmark(mesher SOURCES bench/bench_mesher.cpp LIBS hull_modelling_tsdf)
 # --- end of module: tsdf
 
+# --- module: mesh (refinement and model comparison)
+add_library(hull_modelling_mesh
+  src/mesh/closest_point.cpp
+)
+target_include_directories(hull_modelling_mesh PUBLIC include)
+target_link_libraries(hull_modelling_mesh PUBLIC hull_modelling_common PRIVATE embree Threads::Threads)
+install(TARGETS hull_modelling_mesh
+  ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+hull_modelling_add_test(test_mesh
+  SOURCES
+    test/unit/mesh/test_closest_point.cpp
+  LIBS hull_modelling_mesh)
+# --- end of module: mesh
+
 # --- module: leica
 find_package(tinyxml2 REQUIRED)
-find_package(Threads REQUIRED)
 add_library(hull_modelling_leica
   src/leica/conversion.cpp
   src/leica/export.cpp

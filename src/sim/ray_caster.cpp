@@ -4,8 +4,11 @@
 
 #include <cmath>
 #include <limits>
+#include <mutex>
 #include <stdexcept>
 #include <string>
+
+#include "hull_modelling/mesh/closest_point.h"
 
 namespace hull_modelling {
 namespace sim {
@@ -14,6 +17,8 @@ struct RayCaster::Scenes {
   RTCDevice device = nullptr;
   RTCScene structure = nullptr;
   RTCScene surroundings = nullptr;
+  std::once_flag closest_once;  // the point-query BVH is built on first use
+  std::unique_ptr<mesh::ClosestPointQuery> closest;
 
   ~Scenes() {
     if (structure) rtcReleaseScene(structure);
@@ -88,65 +93,14 @@ LocalHit intersect(RTCScene scene, const Eigen::Vector3d& o, const Eigen::Vector
   return h;
 }
 
-// The closest point of triangle abc to p (Ericson, Real-Time Collision Detection, 5.1.5).
-Eigen::Vector3d closestOnTriangle(const Eigen::Vector3d& p, const Eigen::Vector3d& a,
-                                  const Eigen::Vector3d& b, const Eigen::Vector3d& c) {
-  const Eigen::Vector3d ab = b - a, ac = c - a, ap = p - a;
-  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
-  if (d1 <= 0 && d2 <= 0) return a;
-  const Eigen::Vector3d bp = p - b;
-  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
-  if (d3 >= 0 && d4 <= d3) return b;
-  const double vc = d1 * d4 - d3 * d2;
-  if (vc <= 0 && d1 >= 0 && d3 <= 0) return a + d1 / (d1 - d3) * ab;
-  const Eigen::Vector3d cp = p - c;
-  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
-  if (d6 >= 0 && d5 <= d6) return c;
-  const double vb = d5 * d2 - d1 * d6;
-  if (vb <= 0 && d2 >= 0 && d6 <= 0) return a + d2 / (d2 - d6) * ac;
-  const double va = d3 * d6 - d5 * d4;
-  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) {
-    return b + (d4 - d3) / ((d4 - d3) + (d5 - d6)) * (c - b);
-  }
-  const double denom = 1.0 / (va + vb + vc);
-  return a + ab * (vb * denom) + ac * (vc * denom);
-}
-
-struct PointQueryData {
-  const WorldPart* part;
-  Eigen::Vector3d point;
-  double best;
-};
-
-bool closestPointCallback(RTCPointQueryFunctionArguments* args) {
-  auto* data = static_cast<PointQueryData*>(args->userPtr);
-  const Eigen::Vector3i& t = data->part->mesh.triangles[args->primID];
-  const auto& v = data->part->mesh.vertices.points;
-  const Eigen::Vector3d q = closestOnTriangle(data->point, v[t[0]].cast<double>(),
-                                              v[t[1]].cast<double>(), v[t[2]].cast<double>());
-  const double d = (q - data->point).norm();
-  if (d < data->best) {
-    data->best = d;
-    args->query->radius = static_cast<float>(d);
-    return true;  // the search radius shrank
-  }
-  return false;
-}
-
 }  // namespace
 
 double RayCaster::distanceToStructure(const Eigen::Vector3d& p, double max_distance) const {
-  PointQueryData data{&world_.structure, p, std::numeric_limits<double>::infinity()};
-  RTCPointQuery query;
-  query.x = static_cast<float>(p.x());
-  query.y = static_cast<float>(p.y());
-  query.z = static_cast<float>(p.z());
-  query.radius = static_cast<float>(max_distance);
-  query.time = 0.f;
-  RTCPointQueryContext context;
-  rtcInitPointQueryContext(&context);
-  rtcPointQuery(scenes_->structure, &query, &context, closestPointCallback, &data);
-  return data.best <= max_distance ? data.best : std::numeric_limits<double>::infinity();
+  if (world_.structure.mesh.triangles.empty()) return std::numeric_limits<double>::infinity();
+  std::call_once(scenes_->closest_once, [this] {
+    scenes_->closest = std::make_unique<mesh::ClosestPointQuery>(world_.structure.mesh);
+  });
+  return scenes_->closest->closest(p, max_distance).distance;
 }
 
 RayCaster::RayCaster(const World& world) : world_(world), scenes_(std::make_unique<Scenes>()) {

@@ -12,13 +12,16 @@ add_compile_options(-Wall -Wextra)
 #catkin_lint: ignore uninstalled_script
 
 find_package(catkin REQUIRED COMPONENTS
+  diagnostic_msgs
   geometry_msgs
   message_generation
   nav_msgs
   rosbag
   roscpp
   sensor_msgs
+  shape_msgs
   std_msgs
+  std_srvs
   tf2_eigen
   tf2_msgs
   tf2_ros
@@ -47,8 +50,8 @@ generate_messages(DEPENDENCIES geometry_msgs std_msgs)
 catkin_package(
   INCLUDE_DIRS include
   LIBRARIES hull_modelling_common hull_modelling_ros
-  CATKIN_DEPENDS geometry_msgs message_runtime nav_msgs roscpp rosbag sensor_msgs std_msgs
-    tf2_eigen tf2_msgs tf2_ros visualization_msgs
+  CATKIN_DEPENDS diagnostic_msgs geometry_msgs message_runtime nav_msgs roscpp rosbag sensor_msgs
+    shape_msgs std_msgs std_srvs tf2_eigen tf2_msgs tf2_ros visualization_msgs
   DEPENDS EIGEN3
 )
 
@@ -145,17 +148,31 @@ hull_modelling_add_test(test_common
   LIBS hull_modelling_common)
 
 hull_modelling_add_benchmark(common SOURCES bench/bench_common.cpp LIBS hull_modelling_common)
+hull_modelling_add_executable(evaluate_trajectory
+  SOURCES src/tools/evaluate_trajectory.cpp
+  LIBS hull_modelling_common CLI11::CLI11)
+hull_modelling_add_test(test_evaluate_trajectory_tool
+  SOURCES test/integration/test_evaluate_trajectory_tool.cpp
+  LIBS hull_modelling_common)
+if(TARGET test_evaluate_trajectory_tool)
+  target_compile_definitions(test_evaluate_trajectory_tool PRIVATE
+    EVALUATE_TRAJECTORY_EXE="$<TARGET_FILE:evaluate_trajectory>")
+  add_dependencies(test_evaluate_trajectory_tool evaluate_trajectory)
+endif()
 
 # --- module: ros (conversions between core types and messages)
 add_library(hull_modelling_ros
+  src/ros/mesh_conversions.cpp
   src/ros/point_cloud_conversions.cpp
 )
 target_include_directories(hull_modelling_ros PUBLIC include)
-target_link_libraries(hull_modelling_ros PUBLIC hull_modelling_common)
+target_link_libraries(hull_modelling_ros PUBLIC hull_modelling_common hull_modelling_tsdf)
 hull_modelling_use_ros(hull_modelling_ros PUBLIC)
 
 hull_modelling_add_test(test_ros_conversions ROS
-  SOURCES test/unit/ros/test_point_cloud_conversions.cpp
+  SOURCES
+    test/unit/ros/test_mesh_conversions.cpp
+    test/unit/ros/test_point_cloud_conversions.cpp
   LIBS hull_modelling_ros)
 
 install(TARGETS hull_modelling_common hull_modelling_ros
@@ -235,6 +252,7 @@ hull_modelling_add_test(test_odometry
   SOURCES
     test/unit/odometry/test_features.cpp
     test/unit/odometry/test_lidar_odometry.cpp
+    test/unit/odometry/test_map_consistency.cpp
   LIBS hull_modelling_odometry hull_modelling_sim)
 hull_modelling_add_benchmark(odometry SOURCES bench/bench_odometry.cpp
   LIBS hull_modelling_odometry hull_modelling_sim)
@@ -248,7 +266,8 @@ hull_modelling_add_executable(lidar_odometry
   LIBS hull_modelling_odometry hull_modelling_ros)
 hull_modelling_add_executable(offline_model
   SOURCES src/tools/offline_model.cpp
-  LIBS hull_modelling_odometry hull_modelling_tsdf hull_modelling_ros CLI11::CLI11)
+  LIBS hull_modelling_odometry hull_modelling_tsdf hull_modelling_mesh hull_modelling_ros
+    CLI11::CLI11)
 hull_modelling_add_test(test_offline_model ROS
   SOURCES test/integration/test_offline_model.cpp
   LIBS hull_modelling_sim_ros hull_modelling_tsdf)
@@ -276,6 +295,8 @@ add_library(hull_modelling_tsdf
   src/tsdf/deskew.cpp
   src/tsdf/integrator.cpp
   src/tsdf/io.cpp
+  src/tsdf/icp.cpp
+  src/tsdf/esdf.cpp
 )
 target_include_directories(hull_modelling_tsdf PUBLIC include)
 target_link_libraries(hull_modelling_tsdf PUBLIC hull_modelling_common)
@@ -288,18 +309,39 @@ hull_modelling_add_test(test_tsdf
     test/unit/tsdf/test_layer.cpp
     test/unit/tsdf/test_mesher.cpp
     test/unit/tsdf/test_integrator.cpp
+    test/unit/tsdf/test_icp.cpp
+    test/unit/tsdf/test_esdf.cpp
   LIBS hull_modelling_tsdf)
+if(TARGET test_tsdf)
+  target_link_libraries(test_tsdf hull_modelling_sim)  # test_icp: simulated hull survey
+endif()
+hull_modelling_add_benchmark(tsdf_icp
+  SOURCES bench/bench_tsdf_icp.cpp
+  LIBS hull_modelling_tsdf hull_modelling_odometry hull_modelling_sim)
 hull_modelling_add_benchmark(tsdf
   SOURCES bench/bench_tsdf.cpp
-  LIBS hull_modelling_tsdf hull_modelling_sim)
+  LIBS hull_modelling_tsdf hull_modelling_sim hull_modelling_mesh)
 hull_modelling_add_benchmark(mesher SOURCES bench/bench_mesher.cpp LIBS hull_modelling_tsdf)
+hull_modelling_add_benchmark(esdf SOURCES bench/bench_esdf.cpp LIBS hull_modelling_tsdf hull_modelling_sim)
+find_package(OpenCV REQUIRED COMPONENTS core imgcodecs)
+hull_modelling_add_test(test_tsdf_livingroom
+  SOURCES test/unit/tsdf/test_livingroom.cpp
+  LIBS hull_modelling_tsdf hull_modelling_mesh opencv_core opencv_imgcodecs)
 # --- end of module: tsdf
 
 # --- module: mesh (refinement and model comparison)
 add_library(hull_modelling_mesh
+  src/mesh/align.cpp
   src/mesh/closest_point.cpp
+  src/mesh/compare.cpp
+  src/mesh/colour.cpp
+  src/mesh/refine.cpp
 )
 target_include_directories(hull_modelling_mesh PUBLIC include)
+# Refinement: CGAL Polygon Mesh Processing, used in src/mesh/refine.cpp only (fairing needs Eigen).
+find_package(CGAL REQUIRED)
+set_source_files_properties(src/mesh/refine.cpp PROPERTIES COMPILE_DEFINITIONS CGAL_EIGEN3_ENABLED)
+target_link_libraries(hull_modelling_mesh PRIVATE CGAL::CGAL)
 target_link_libraries(hull_modelling_mesh PUBLIC hull_modelling_common PRIVATE embree Threads::Threads)
 install(TARGETS hull_modelling_mesh
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
@@ -307,9 +349,59 @@ install(TARGETS hull_modelling_mesh
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 hull_modelling_add_test(test_mesh
   SOURCES
+    test/unit/mesh/test_align.cpp
     test/unit/mesh/test_closest_point.cpp
+    test/unit/mesh/test_compare.cpp
+    test/unit/mesh/test_refine.cpp
   LIBS hull_modelling_mesh)
+hull_modelling_add_executable(refine_mesh
+  SOURCES src/tools/refine_mesh.cpp
+  LIBS hull_modelling_mesh CLI11::CLI11)
+hull_modelling_add_test(test_refine_mesh_tool
+  SOURCES test/integration/test_refine_mesh_tool.cpp
+  LIBS hull_modelling_mesh)
+if(TARGET test_refine_mesh_tool)
+  target_compile_definitions(test_refine_mesh_tool PRIVATE
+    REFINE_MESH_EXE="$<TARGET_FILE:refine_mesh>")
+  add_dependencies(test_refine_mesh_tool refine_mesh)
+endif()
+hull_modelling_add_benchmark(refine SOURCES bench/bench_refine.cpp
+  LIBS hull_modelling_mesh hull_modelling_tsdf)
+# Model comparison: compare_models tool, its test and benchmark.
+if(TARGET test_mesh)
+  target_link_libraries(test_mesh hull_modelling_sim)  # test_align: simulated hull
+endif()
+hull_modelling_add_executable(compare_models
+  SOURCES src/tools/compare_models.cpp
+  LIBS hull_modelling_mesh hull_modelling_leica CLI11::CLI11)
+hull_modelling_add_test(test_compare_models_tool
+  SOURCES test/integration/test_compare_models_tool.cpp
+  LIBS hull_modelling_mesh hull_modelling_sim)
+if(TARGET test_compare_models_tool)
+  target_compile_definitions(test_compare_models_tool PRIVATE
+    COMPARE_MODELS_EXE="$<TARGET_FILE:compare_models>")
+  add_dependencies(test_compare_models_tool compare_models)
+endif()
+hull_modelling_add_benchmark(compare SOURCES bench/bench_compare.cpp
+  LIBS hull_modelling_mesh hull_modelling_sim)
 # --- end of module: mesh
+
+# --- module: tsdf_mapper node (ROS wrapper of the tsdf module)
+hull_modelling_add_executable(tsdf_mapper
+  SOURCES src/nodes/tsdf_mapper_node.cpp
+  LIBS hull_modelling_tsdf hull_modelling_mesh hull_modelling_ros)
+if(CATKIN_ENABLE_TESTING)
+  add_rostest_gtest(test_tsdf_mapper_node test/integration/tsdf_mapper.test
+    test/integration/test_tsdf_mapper_node.cpp)
+  target_include_directories(test_tsdf_mapper_node PRIVATE test)
+  target_compile_definitions(test_tsdf_mapper_node PRIVATE
+    HULL_MODELLING_DATA_DIR="${HULL_MODELLING_DATA_DIR}")
+  target_link_libraries(test_tsdf_mapper_node hull_modelling_sim_ros hull_modelling_mesh
+    hull_modelling_tsdf)
+  hull_modelling_use_ros(test_tsdf_mapper_node)
+  add_dependencies(test_tsdf_mapper_node tsdf_mapper)
+endif()
+# --- end of module: tsdf_mapper node
 
 # --- module: leica
 find_package(tinyxml2 REQUIRED)

@@ -26,6 +26,9 @@
   <depend>tf2_eigen</depend>
   <depend>nav_msgs</depend>
   <depend>visualization_msgs</depend>
+  <depend>shape_msgs</depend>
+  <depend>std_srvs</depend>
+  <depend>diagnostic_msgs</depend>
   <depend>eigen</depend>
   <depend>embree</depend>
   <depend>apriltag</depend>

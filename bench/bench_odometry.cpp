@@ -1,9 +1,11 @@
 // Accuracy and speed of the LiDAR odometry on simulated 60 s MAV surveys of the
 // hull and the tank, with edges only and with edges and planar points (the
 // default; the targets apply to it).
-//   targets: ATE RMSE < 0.10 m and < 0.3 % of the distance flown;
+//   targets: ATE RMSE < 0.10 m and < 0.3 % of the distance flown, against the
+//            trajectory in `hull` (the frame the structure is modelled in);
 //            median time per 64x1024 sweep < 15 ms, 95th percentile < 30 ms (one core;
 //            the map update runs in its own thread, as in the node, and is not timed).
+// The error against the trajectory in `earth` (quays, ground) is reported beside it.
 
 #include <time.h>
 
@@ -85,9 +87,9 @@ class Sink : public sim::SurveySink {
 int main(int argc, char** argv) {
   const double duration = argc > 1 ? std::atof(argv[1]) : 60.0;
   bool all_met = true;
-  // The targets hold in a calm harbour (the tide lifts the ship, no waves). With
-  // waves the moored ship heaves and rolls against the quays, a scene that is no
-  // longer rigid: that case is reported without a target.
+  // Three surveys: the hull in a calm harbour (only the tide lifts the ship), the
+  // tank (on land: `hull` is `earth`), and the hull with the simulator's default
+  // waves, where the moored ship heaves and rolls against the quays.
   struct Case {
     std::string name, world;
     bool waves;
@@ -128,7 +130,7 @@ int main(int argc, char** argv) {
     simulator.run(sink);
     if (sink.dump) {
       std::fclose(sink.dump);
-      common::writeTum(truth_path, sink.earth_truth);
+      common::writeTum(truth_path, sink.truth);
       const std::string command = std::string(kiss_python) + " " + kiss_script + " " + sweeps_path +
                                   " " + truth_path + " odometry." + k.name + ". " +
                                   std::to_string(config.mav_T_lidar.translation().z());
@@ -140,19 +142,21 @@ int main(int argc, char** argv) {
       std::printf("KISS-ICP skipped (HULL_MODELLING_KISS_PYTHON not set; scripts/bench sets it)\n");
     }
     for (Variant& v : variants) {
-      // The LiDAR sees mostly the static surroundings (quays, ground, cranes) and
-      // the structure, which moves a few centimetres with the waves: the error is
-      // measured against the trajectory in `earth`, and reported in `hull` too.
+      // The model is built in `hull`, which moves with the ship: the error that
+      // matters is against the trajectory in `hull`. The LiDAR also sees the static
+      // quays, ground and cranes; the error against `earth` tells which of the
+      // two the odometry followed (in calm water they differ by the tide only).
       const common::TrajectoryError e =
-          common::absoluteTrajectoryError(v.odom->trajectory(), sink.earth_truth);
-      const common::TrajectoryError in_hull =
           common::absoluteTrajectoryError(v.odom->trajectory(), sink.truth);
+      const common::TrajectoryError in_earth =
+          common::absoluteTrajectoryError(v.odom->trajectory(), sink.earth_truth);
       const std::string p = "odometry." + world + "." + v.name + ".";
       bench::info(p + "distance", e.path_length, "m");
-      bench::info(p + "ate_rmse_in_hull_frame", in_hull.rmse, "m");
-      // Edges alone and waves are reported for information; the targets apply to
-      // edges+planes in calm water.
-      const bool targeted = !k.waves && v.name == "edges+planes";
+      bench::info(p + "ate_rmse_in_earth_frame", in_earth.rmse, "m");
+      bench::info(p + "ate_percent_in_earth_frame",
+                  100.0 * in_earth.rmse / std::max(1e-9, in_earth.path_length), "%");
+      // Edges alone are reported for information; the targets apply to edges+planes.
+      const bool targeted = v.name == "edges+planes";
       auto check = [&](const std::string& name, double value, const std::string& unit,
                        double target) {
         if (!targeted) {

@@ -2,69 +2,234 @@
 // sweep is deskewed with the ground-truth poses and integrated (exact ray casting,
 // 2 threads, 50 m range, no carving).
 //   targets: median time per sweep (deskew included) < 20 ms at 0.15 m voxels and
-//            < 30 ms at 0.10 m on 2 cores.
-// Usage: bench_tsdf [SECONDS]  (simulated survey length, default 15)
+//            < 30 ms at 0.10 m on 2 cores; at 0.10 m the mesh vertices near the
+//            structure lie within 0.012 m of it on average and 95 % within 0.025 m,
+//            and the mesh covers at least 98 % of the structure surface the LiDAR saw.
+// Usage: bench_tsdf [SECONDS]  (simulated survey length, default 60)
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <fstream>
+#include <map>
 #include <string>
+#include <unordered_map>
 #include <vector>
 
 #include "bench_support.h"
 #include "hull_modelling/common/error.h"
+#include "hull_modelling/common/ply_io.h"
 #include "hull_modelling/common/timing.h"
 #include "hull_modelling/common/trajectory.h"
-#include "hull_modelling/sim/ray_caster.h"
+#include "hull_modelling/mesh/closest_point.h"
 #include "hull_modelling/sim/survey.h"
 #include "hull_modelling/tsdf/deskew.h"
 #include "hull_modelling/tsdf/integrator.h"
 #include "hull_modelling/tsdf/layer.h"
 #include "hull_modelling/tsdf/mesher.h"
+#include "survey_recorder.h"
 
 using namespace hull_modelling;
 
 namespace {
 
-// Keeps the sweeps (points and times only) and the true poses.
-class Recorder : public sim::SurveySink {
- public:
-  void lidarSweep(const std::string&, const common::PointCloud& sweep) override {
-    common::PointCloud s;
-    s.stamp = sweep.stamp;
-    s.frame_id = sweep.frame_id;
-    s.width = sweep.width;
-    s.height = sweep.height;
-    s.points = sweep.points;
-    s.time = sweep.time;
-    s.intensity = sweep.intensity;
-    sweeps.push_back(std::move(s));
-  }
-  void odometry(const std::string&, double, const Eigen::Isometry3d&) override {}
-  void groundTruth(const std::string&, double stamp, const Eigen::Isometry3d& p) override {
-    truth.push_back(common::StampedPose::fromTransform(stamp, p));
-  }
-  std::vector<common::PointCloud> sweeps;
-  common::Trajectory truth;
+// A sample of the structure surface that the LiDAR saw: the closest true
+// surface point of a return within the integrator's range limits, one per 5 cm cell.
+struct SeenPoint {
+  Eigen::Vector3f point;
+  sim::Material material;
 };
+
+std::vector<SeenPoint> seenSurface(const std::vector<common::PointCloud>& sweeps,
+                                   const tsdf::SensorPoseFunction& hull_T_sensor,
+                                   const sim::World& world, const tsdf::IntegratorConfig& config) {
+  const mesh::ClosestPointQuery truth(world.structure.mesh);
+  const float cell = 0.05f;
+  std::unordered_map<tsdf::Index3, SeenPoint, tsdf::Index3Hash> cells;
+  for (size_t s = 0; s < sweeps.size(); s += 2) {
+    const common::PointCloud& sweep = sweeps[s];
+    for (size_t i = 0; i < sweep.size(); i += 3) {
+      if (!sweep.isValid(i)) continue;
+      const float range = sweep.points[i].norm();
+      if (range < config.robot_radius || range > config.max_range) continue;  // never integrated
+      const double t = sweep.stamp + (sweep.time.empty() ? 0.0 : sweep.time[i]);
+      const Eigen::Vector3d p = hull_T_sensor(t) * sweep.points[i].cast<double>();
+      const mesh::ClosestPoint c = truth.closest(p, 0.1);
+      if (!c.found()) continue;  // the quays, the ground
+      const Eigen::Vector3f q = c.point.cast<float>();
+      const tsdf::Index3 key = (q / cell).array().floor().cast<int>();
+      cells.emplace(key, SeenPoint{q, world.structure.materials[c.triangle]});
+    }
+  }
+  std::vector<SeenPoint> out;
+  out.reserve(cells.size());
+  for (const auto& kv : cells) out.push_back(kv.second);
+  return out;
+}
+
+double mean(const std::vector<double>& v) {
+  double sum = 0.0;
+  for (double x : v) sum += x;
+  return v.empty() ? 0.0 : sum / v.size();
+}
+
+// Peak resident memory of this process, MB (VmHWM).
+double peakResidentMb() {
+  std::ifstream status("/proc/self/status");
+  std::string key;
+  while (status >> key) {
+    if (key == "VmHWM:") {
+      double kb = 0.0;
+      status >> kb;
+      return kb / 1024.0;
+    }
+    status.ignore(1 << 16, '\n');
+  }
+  return 0.0;
+}
+
+// Accuracy (distance of each mesh vertex within 0.5 m of the true structure to
+// its surface; the quays and the ground are not part of the ground truth) and
+// coverage (seen surface samples within one voxel of the mesh), with a
+// breakdown by material.
+bool evaluateMesh(tsdf::TsdfLayer& layer, const sim::World& world,
+                  const std::vector<SeenPoint>& seen, const std::string& p) {
+  tsdf::MeshIntegrator mesher(&layer);
+  mesher.update(false);
+  const common::TriangleMesh mesh = mesher.combinedMesh();
+  bench::info(p + "mesh_triangles", static_cast<double>(mesh.triangles.size()), "triangles");
+  const mesh::ClosestPointQuery truth(world.structure.mesh);
+  std::vector<double> distances, thin, thick;
+  std::map<sim::Material, std::vector<double>> by_material;
+  for (const Eigen::Vector3f& v : mesh.vertices.points) {
+    const mesh::ClosestPoint c = truth.closest(v.cast<double>(), 0.5);
+    if (!c.found()) continue;
+    distances.push_back(c.distance);
+    by_material[world.structure.materials[c.triangle]].push_back(c.distance);
+    // Parts thinner than about a voxel (railings, posts: triangles with an edge
+    // under 12 cm) cannot be represented by a 0.10 m TSDF; shown apart.
+    const Eigen::Vector3i& t = world.structure.mesh.triangles[c.triangle];
+    const auto& w = world.structure.mesh.vertices.points;
+    const float shortest = std::min(
+        {(w[t[0]] - w[t[1]]).norm(), (w[t[1]] - w[t[2]]).norm(), (w[t[2]] - w[t[0]]).norm()});
+    (shortest < 0.12f ? thin : thick).push_back(c.distance);
+  }
+  bench::info(p + "mesh_vertices_on_structure", static_cast<double>(distances.size()), "vertices");
+  bool met = bench::report(p + "mesh_mean_distance", mean(distances), "m", 0.012, false);
+  met = bench::report(p + "mesh_p95_distance", common::percentile(distances, 0.95), "m", 0.025,
+                      false) &&
+        met;
+  for (const auto& [name, d] :
+       {std::pair<const char*, const std::vector<double>&>{"thin_parts", thin},
+        {"other_parts", thick}}) {
+    bench::info(p + name + ".vertices", static_cast<double>(d.size()), "vertices");
+    bench::info(p + name + ".mean_distance", mean(d), "m");
+    bench::info(p + name + ".p95_distance", common::percentile(d, 0.95), "m");
+  }
+  for (const auto& [material, d] : by_material) {
+    const std::string m = p + "material_" + sim::materialName(material) + ".";
+    bench::info(m + "vertices", static_cast<double>(d.size()), "vertices");
+    bench::info(m + "mean_distance", mean(d), "m");
+    bench::info(m + "p95_distance", common::percentile(d, 0.95), "m");
+  }
+
+  const mesh::ClosestPointQuery model(mesh);
+  std::vector<Eigen::Vector3f> points;
+  points.reserve(seen.size());
+  for (const SeenPoint& s : seen) points.push_back(s.point);
+  const std::vector<double> to_mesh = model.distances(points, 1.0);
+  size_t covered = 0;
+  std::map<sim::Material, std::pair<size_t, size_t>> cover_by_material;
+  for (size_t i = 0; i < seen.size(); ++i) {
+    const bool ok = to_mesh[i] <= layer.voxelSize();
+    covered += ok;
+    auto& c = cover_by_material[seen[i].material];
+    c.first += ok;
+    ++c.second;
+  }
+  bench::info(p + "seen_surface_samples", static_cast<double>(seen.size()), "samples");
+  met = bench::report(p + "coverage", seen.empty() ? 0.0 : double(covered) / seen.size(),
+                      "fraction", 0.98, true) &&
+        met;
+  for (const auto& [material, c] : cover_by_material) {
+    bench::info(p + "material_" + sim::materialName(material) + ".coverage",
+                double(c.first) / c.second, "fraction");
+  }
+  bench::info(p + "map_memory_mb", layer.memoryBytes() / 1e6, "MB");
+  bench::info(p + "process_peak_rss_mb", peakResidentMb(), "MB");
+  return met;
+}
+
+// Open3D's VoxelBlockGrid on the same data (scripts/open3d_tsdf_bench.py, in a
+// throwaway environment that scripts/bench prepares), when
+// HULL_MODELLING_OPEN3D_PYTHON is set.
+void runOpen3d(const std::vector<common::PointCloud>& sweeps,
+               const tsdf::SensorPoseFunction& hull_T_sensor, const sim::World& world,
+               const std::vector<SeenPoint>& seen, const tsdf::IntegratorConfig& config,
+               float voxel) {
+  const char* python = std::getenv("HULL_MODELLING_OPEN3D_PYTHON");
+  const char* script = std::getenv("HULL_MODELLING_OPEN3D_SCRIPT");
+  if (!python || !script) {
+    std::printf("Open3D skipped (HULL_MODELLING_OPEN3D_PYTHON not set; scripts/bench sets it)\n");
+    return;
+  }
+  const std::string sweeps_path = "/tmp/hull_modelling_bench_tsdf_sweeps.bin";
+  const std::string truth_path = "/tmp/hull_modelling_bench_tsdf_truth.ply";
+  const std::string seen_path = "/tmp/hull_modelling_bench_tsdf_seen.ply";
+  std::FILE* out = std::fopen(sweeps_path.c_str(), "wb");
+  if (!out) {
+    std::printf("Open3D skipped: cannot write %s\n", sweeps_path.c_str());
+    return;
+  }
+  bool started = false;
+  for (const common::PointCloud& sweep : sweeps) {
+    const Eigen::Isometry3d pose = hull_T_sensor(sweep.stamp);
+    started = started || pose.translation().z() > config.height_threshold;
+    if (!started) continue;
+    const common::PointCloud deskewed = tsdf::deskewSweep(sweep, hull_T_sensor);
+    std::vector<float> xyz;
+    for (size_t i = 0; i < deskewed.size(); ++i) {
+      const float range = deskewed.points[i].norm();
+      if (!deskewed.isValid(i) || range < config.robot_radius || range > config.max_range) continue;
+      xyz.insert(xyz.end(), deskewed.points[i].data(), deskewed.points[i].data() + 3);
+    }
+    const uint32_t n = static_cast<uint32_t>(xyz.size() / 3);
+    Eigen::Matrix<double, 4, 4, Eigen::RowMajor> m = pose.matrix();
+    std::fwrite(&n, 4, 1, out);
+    std::fwrite(m.data(), 8, 16, out);
+    std::fwrite(xyz.data(), 4, xyz.size(), out);
+  }
+  std::fclose(out);
+  common::writePly(truth_path, world.structure.mesh);
+  common::PointCloud samples;
+  for (const SeenPoint& s : seen) samples.push_back(s.point);
+  common::writePly(seen_path, samples);
+  char prefix[64];
+  std::snprintf(prefix, sizeof prefix, "open3d.voxel_%03.0fmm.", voxel * 1000.0f);
+  const std::string command = std::string(python) + " " + script + " " + sweeps_path + " " +
+                              truth_path + " " + seen_path + " " + prefix + " " +
+                              std::to_string(voxel);
+  if (std::system(command.c_str()) != 0) std::printf("Open3D failed: %s\n", command.c_str());
+}
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  const double duration = argc > 1 ? std::atof(argv[1]) : 15.0;
+  const double duration = argc > 1 ? std::atof(argv[1]) : 60.0;
   sim::SurveyConfig config;
   config.world = "hull";
   config.scenario = "mav";
   config.duration = duration;
   config.mav_camera_rate = 0.0;
-  Recorder rec;
+  bench::SurveyRecorder rec;
   sim::SurveySimulator simulator(config);
   simulator.run(rec);
-  const sim::RayCaster caster(simulator.world());
   const tsdf::SensorPoseFunction hull_T_sensor =
       tsdf::trajectoryPoseFunction(rec.truth, config.mav_T_lidar, 0.05);
+  const std::vector<SeenPoint> seen =
+      seenSurface(rec.sweeps, hull_T_sensor, simulator.world(), tsdf::IntegratorConfig());
   std::printf("%zu sweeps of %ux%u over %.1f s\n", rec.sweeps.size(),
               rec.sweeps.empty() ? 0u : rec.sweeps[0].height,
               rec.sweeps.empty() ? 0u : rec.sweeps[0].width, duration);
@@ -109,25 +274,12 @@ int main(int argc, char** argv) {
     bench::info(p + "p95_ms", common::percentile(times, 0.95), "ms");
     bench::info(p + "blocks", static_cast<double>(layer.blockCount()), "blocks");
     bench::info(p + "memory_mb", layer.memoryBytes() / 1e6, "MB");
-    // Accuracy of the mesh on the structure: distance from each vertex within
-    // 0.5 m of the true structure to its surface (the quays and the ground are
-    // not part of the ground truth and are left out).
-    tsdf::MeshIntegrator mesher(&layer);
-    mesher.update(false);
-    const common::TriangleMesh mesh = mesher.combinedMesh();
-    std::vector<double> distances;
-    for (const Eigen::Vector3f& v : mesh.vertices.points) {
-      const double d = caster.distanceToStructure(v.cast<double>(), 0.5);
-      if (std::isfinite(d)) distances.push_back(d);
+    if (voxel <= 0.10f) {
+      const bool accurate = evaluateMesh(layer, simulator.world(), seen, p);
+      all_met = all_met && accurate;
     }
-    double mean = 0.0;
-    for (double d : distances) mean += d;
-    mean = distances.empty() ? 0.0 : mean / distances.size();
-    bench::info(p + "mesh_vertices_on_structure", static_cast<double>(distances.size()),
-                "vertices");
-    bench::info(p + "mesh_mean_distance", mean, "m");
-    bench::info(p + "mesh_p95_distance", common::percentile(distances, 0.95), "m");
     all_met = all_met && met;
   }
+  runOpen3d(rec.sweeps, hull_T_sensor, simulator.world(), seen, tsdf::IntegratorConfig(), 0.10f);
   return all_met ? 0 : 1;
 }

@@ -52,6 +52,12 @@ solver_iterations: 5    # Ceres iterations per pass
 correspondence_sigma: 0.05  # m; expected point-to-line (plane) distance
 robust_loss: 0.1        # m; Cauchy loss scale
 near_range: 20.0        # m; a correspondence weighs 1 / (1 + range / near_range)
+consistency_sigma: 0.0  # m; each map point keeps the running mean square s of the residuals
+                        # it took part in, and a correspondence also weighs
+                        # sigma^2 / (sigma^2 + s): parts of the scene that move against the
+                        # rest (quays seen from a rolling ship) fade out. 0: off (default;
+                        # 0.05 was tried on surveys in waves and did not help reliably)
+consistency_rate: 0.05  # fraction by which s moves towards each sweep's squared residual, (0, 1]
 prior_translation_sigma: 0.03  # m per sweep; constant-velocity motion prior
 prior_rotation_sigma: 0.01    # rad per sweep
 min_edges: 40           # fewer edges: featureless, warn and follow the motion prior

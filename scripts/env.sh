@@ -7,7 +7,9 @@ HULL_BUILD="${HULL_BUILD:-$HULL_ROOT/build}"
 export PATH="/usr/bin:$PATH"
 export ROS_HOME="${ROS_HOME:-$HULL_BUILD/ros_home}"
 # Relative topic names and rosout would otherwise look for a master at start-up.
-export ROSCONSOLE_FORMAT="${ROSCONSOLE_FORMAT:-[\${severity}] [\${time}] [\${node}]: \${message}}"
+if [[ -z ${ROSCONSOLE_FORMAT:-} ]]; then
+  export ROSCONSOLE_FORMAT='[${severity}] [${time}] [${node}]: ${message}'
+fi
 
 hull_source_devel() {
   if [[ ! -f "$HULL_BUILD/devel/setup.bash" ]]; then

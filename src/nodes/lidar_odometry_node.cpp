@@ -108,6 +108,8 @@ NodeConfig readConfig(const ros::NodeHandle& nh) {
   nh.param("correspondence_sigma", o.correspondence_sigma, o.correspondence_sigma);
   nh.param("robust_loss", o.robust_loss, o.robust_loss);
   nh.param("near_range", o.near_range, o.near_range);
+  nh.param("consistency_sigma", o.consistency_sigma, o.consistency_sigma);
+  nh.param("consistency_rate", o.consistency_rate, o.consistency_rate);
   nh.param("prior_translation_sigma", o.prior_translation_sigma, o.prior_translation_sigma);
   nh.param("prior_rotation_sigma", o.prior_rotation_sigma, o.prior_rotation_sigma);
   paramSize(nh, "min_edges", &o.min_edges);
@@ -134,6 +136,8 @@ std::string checkConfig(const NodeConfig& c) {
   if (!(o.correspondence_sigma > 0 && o.robust_loss > 0 && o.near_range > 0 &&
         o.prior_translation_sigma > 0 && o.prior_rotation_sigma > 0))
     return "correspondence_sigma, robust_loss, near_range and the prior sigmas must be positive";
+  if (!(o.consistency_sigma >= 0 && o.consistency_rate > 0 && o.consistency_rate <= 1))
+    return "need consistency_sigma >= 0 and 0 < consistency_rate <= 1";
   return "";
 }
 

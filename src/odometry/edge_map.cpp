@@ -18,23 +18,41 @@ uint64_t EdgeMap::key(int x, int y, int z) {
          (static_cast<uint64_t>(z + (1 << 20)) & m);
 }
 
+uint64_t EdgeMap::cellKey(const Eigen::Vector3f& p) const {
+  const Eigen::Vector3f c = p / static_cast<float>(cell_size_);
+  return key(static_cast<int>(std::floor(c.x())), static_cast<int>(std::floor(c.y())),
+             static_cast<int>(std::floor(c.z())));
+}
+
+uint64_t EdgeMap::voxelKey(const Eigen::Vector3f& p) const {
+  const Eigen::Vector3f v = p / static_cast<float>(voxel_size_);
+  return key(static_cast<int>(std::floor(v.x())), static_cast<int>(std::floor(v.y())),
+             static_cast<int>(std::floor(v.z())));
+}
+
 void EdgeMap::insert(const std::vector<Eigen::Vector3f>& points) {
   for (const Eigen::Vector3f& p : points) {
     if (!p.allFinite()) continue;
-    const Eigen::Vector3f c = p / static_cast<float>(cell_size_);
-    const Eigen::Vector3f v = p / static_cast<float>(voxel_size_);
-    Cell& cell =
-        cells_[key(static_cast<int>(std::floor(c.x())), static_cast<int>(std::floor(c.y())),
-                   static_cast<int>(std::floor(c.z())))];
-    const uint64_t vk =
-        key(static_cast<int>(std::floor(v.x())), static_cast<int>(std::floor(v.y())),
-            static_cast<int>(std::floor(v.z())));
-    if (cell.voxels.emplace(vk, p).second) ++size_;
+    if (cells_[cellKey(p)].voxels.emplace(voxelKey(p), MapPoint{p, 0.f}).second) ++size_;
   }
 }
 
-std::vector<Eigen::Vector3f> EdgeMap::extract(const Eigen::Vector3f& centre, double radius) const {
+void EdgeMap::updateScores(const std::vector<Eigen::Vector3f>& points, const std::vector<float>& r2,
+                           float rate) {
+  for (size_t i = 0; i < points.size() && i < r2.size(); ++i) {
+    if (!points[i].allFinite()) continue;
+    const auto cell = cells_.find(cellKey(points[i]));
+    if (cell == cells_.end()) continue;
+    const auto voxel = cell->second.voxels.find(voxelKey(points[i]));
+    if (voxel == cell->second.voxels.end() || voxel->second.point != points[i]) continue;
+    voxel->second.score += rate * (r2[i] - voxel->second.score);
+  }
+}
+
+std::vector<Eigen::Vector3f> EdgeMap::extract(const Eigen::Vector3f& centre, double radius,
+                                              std::vector<float>* scores) const {
   std::vector<Eigen::Vector3f> out;
+  if (scores) scores->clear();
   const int reach = static_cast<int>(std::ceil(radius / cell_size_));
   const Eigen::Vector3f c = centre / static_cast<float>(cell_size_);
   const int cx = static_cast<int>(std::floor(c.x())), cy = static_cast<int>(std::floor(c.y())),
@@ -48,7 +66,10 @@ std::vector<Eigen::Vector3f> EdgeMap::extract(const Eigen::Vector3f& centre, dou
         if ((cell_centre - centre).squaredNorm() > r2) continue;
         const auto it = cells_.find(key(x, y, z));
         if (it == cells_.end()) continue;
-        for (const auto& kv : it->second.voxels) out.push_back(kv.second);
+        for (const auto& kv : it->second.voxels) {
+          out.push_back(kv.second.point);
+          if (scores) scores->push_back(kv.second.score);
+        }
       }
     }
   }
@@ -59,7 +80,7 @@ std::vector<Eigen::Vector3f> EdgeMap::all() const {
   std::vector<Eigen::Vector3f> out;
   out.reserve(size_);
   for (const auto& cell : cells_) {
-    for (const auto& kv : cell.second.voxels) out.push_back(kv.second);
+    for (const auto& kv : cell.second.voxels) out.push_back(kv.second.point);
   }
   return out;
 }
@@ -96,7 +117,9 @@ struct LocalMap::Tree {
   }
 };
 
-LocalMap::LocalMap(std::vector<Eigen::Vector3f> points) : points_(std::move(points)) {
+LocalMap::LocalMap(std::vector<Eigen::Vector3f> points, std::vector<float> scores)
+    : points_(std::move(points)), scores_(std::move(scores)) {
+  scores_.resize(points_.size(), 0.f);
   if (!points_.empty()) tree_ = std::make_unique<Tree>(&points_);
 }
 

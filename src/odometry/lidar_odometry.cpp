@@ -146,21 +146,27 @@ std::vector<Eigen::Vector3f> LidarOdometry::localMapPoints() const {
 
 void LidarOdometry::runJob(const Job& job) {
   std::vector<Eigen::Vector3f> edges, planes;
+  std::vector<float> edge_scores, plane_scores;
   {
     std::lock_guard<std::mutex> lock(map_mutex_);
     if (job.replace) {
       edge_map_.clear();
       plane_map_.clear();
     }
+    const float rate = static_cast<float>(config_.consistency_rate);
+    edge_map_.updateScores(job.scored_edges, job.edge_r2, rate);
+    plane_map_.updateScores(job.scored_planes, job.plane_r2, rate);
     edge_map_.insert(job.edges);
     plane_map_.insert(job.planes);
     if (!job.rebuild) return;
-    edges = edge_map_.extract(job.centre, config_.local_map_radius);
-    if (config_.features.planes) planes = plane_map_.extract(job.centre, config_.local_map_radius);
+    edges = edge_map_.extract(job.centre, config_.local_map_radius, &edge_scores);
+    if (config_.features.planes) {
+      planes = plane_map_.extract(job.centre, config_.local_map_radius, &plane_scores);
+    }
   }
   LocalMaps maps;
-  maps.edges = std::make_shared<LocalMap>(std::move(edges));
-  maps.planes = std::make_shared<LocalMap>(std::move(planes));
+  maps.edges = std::make_shared<LocalMap>(std::move(edges), std::move(edge_scores));
+  maps.planes = std::make_shared<LocalMap>(std::move(planes), std::move(plane_scores));
   std::lock_guard<std::mutex> lock(map_mutex_);
   local_maps_ = maps;
 }
@@ -188,10 +194,43 @@ void LidarOdometry::mappingLoop() {
   }
 }
 
+void LidarOdometry::scoreMap(const Residuals& residuals, const LocalMaps& maps, Job* job) const {
+  const float rate = static_cast<float>(config_.consistency_rate);
+  // The mean squared residual of each local map point this sweep, folded into
+  // its score here and, through the job, in the global map.
+  auto score = [rate](const std::vector<uint32_t>& index, const std::vector<float>& r2,
+                      LocalMap* map, std::vector<Eigen::Vector3f>* points,
+                      std::vector<float>* values) {
+    std::vector<std::pair<uint32_t, float>> pairs(index.size());
+    for (size_t i = 0; i < index.size(); ++i) pairs[i] = {index[i], r2[i]};
+    std::sort(pairs.begin(), pairs.end(),
+              [](const auto& a, const auto& b) { return a.first < b.first; });
+    for (size_t i = 0; i < pairs.size();) {
+      size_t j = i;
+      double sum = 0.0;
+      for (; j < pairs.size() && pairs[j].first == pairs[i].first; ++j) sum += pairs[j].second;
+      const float mean = static_cast<float>(sum / static_cast<double>(j - i));
+      float& s = map->scores()[pairs[i].first];
+      s += rate * (mean - s);
+      points->push_back(map->points()[pairs[i].first]);
+      values->push_back(mean);
+      i = j;
+    }
+  };
+  if (maps.edges) {
+    score(residuals.edge_index, residuals.edge_r2, maps.edges.get(), &job->scored_edges,
+          &job->edge_r2);
+  }
+  if (maps.planes) {
+    score(residuals.plane_index, residuals.plane_r2, maps.planes.get(), &job->scored_planes,
+          &job->plane_r2);
+  }
+}
+
 size_t LidarOdometry::solve(const std::vector<Eigen::Vector3f>& edges,
                             const std::vector<Eigen::Vector3f>& planes, const LocalMaps& maps,
                             const Eigen::Isometry3d& prior, double prior_scale, int passes,
-                            Eigen::Isometry3d* pose) const {
+                            Eigen::Isometry3d* pose, Residuals* residuals) const {
   const OdometryConfig& c = config_;
   Eigen::Quaterniond q(pose->rotation());
   Eigen::Vector3d t = pose->translation();
@@ -200,8 +239,26 @@ size_t LidarOdometry::solve(const std::vector<Eigen::Vector3f>& edges,
   std::vector<size_t> idx(k);
   std::vector<float> d2(k);
   const float max_d2 = static_cast<float>(c.max_neighbour_distance * c.max_neighbour_distance);
+  const double consistency2 = c.consistency_sigma * c.consistency_sigma;
+  // Weight of a correspondence from the scores of its neighbours.
+  auto consistency = [&](const LocalMap& map) {
+    if (consistency2 <= 0) return 1.0;
+    double score = 0.0;
+    for (size_t j = 0; j < k; ++j) score += map.scores()[idx[j]];
+    return consistency2 / (consistency2 + score / static_cast<double>(k));
+  };
+  // The correspondences of the last pass, to measure their residuals.
+  struct Used {
+    bool plane;
+    Eigen::Vector3d p, a, d;  // point; line point and direction, or plane centre and normal
+    size_t first;             // of its neighbours in `neighbours`
+  };
+  std::vector<Used> last;
+  std::vector<uint32_t> neighbours;
   size_t used = 0;
-  for (int pass = 0; pass < std::max(1, passes); ++pass) {
+  const int pass_count = std::max(1, passes);
+  for (int pass = 0; pass < pass_count; ++pass) {
+    const bool keep = residuals && pass + 1 == pass_count;
     ceres::Problem::Options problem_options;
     problem_options.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
     problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
@@ -228,11 +285,16 @@ size_t LidarOdometry::solve(const std::vector<Eigen::Vector3f>& edges,
             values[2] < c.min_fit_extent * c.min_fit_extent) {
           continue;
         }
-        const double weight = 1.0 / ((1.0 + p.norm() / c.near_range) * c.correspondence_sigma);
+        const double weight =
+            consistency(*maps.edges) / ((1.0 + p.norm() / c.near_range) * c.correspondence_sigma);
         problem.AddResidualBlock(new ceres::AutoDiffCostFunction<PointToLine, 3, 4, 3>(
                                      new PointToLine(p, mean, vectors.col(2), weight)),
                                  loss, q.coeffs().data(), t.data());
         ++used;
+        if (keep) {
+          last.push_back(Used{false, p, mean, vectors.col(2), neighbours.size()});
+          neighbours.insert(neighbours.end(), idx.begin(), idx.end());
+        }
       }
     }
     if (maps.planes && maps.planes->size() >= k) {
@@ -249,11 +311,16 @@ size_t LidarOdometry::solve(const std::vector<Eigen::Vector3f>& edges,
             values[1] < c.min_fit_extent * c.min_fit_extent) {
           continue;
         }
-        const double weight = 1.0 / ((1.0 + p.norm() / c.near_range) * c.correspondence_sigma);
+        const double weight =
+            consistency(*maps.planes) / ((1.0 + p.norm() / c.near_range) * c.correspondence_sigma);
         problem.AddResidualBlock(new ceres::AutoDiffCostFunction<PointToPlane, 1, 4, 3>(
                                      new PointToPlane(p, mean, vectors.col(0), weight)),
                                  loss, q.coeffs().data(), t.data());
         ++used;
+        if (keep) {
+          last.push_back(Used{true, p, mean, vectors.col(0), neighbours.size()});
+          neighbours.insert(neighbours.end(), idx.begin(), idx.end());
+        }
       }
     }
     problem.AddResidualBlock(
@@ -273,6 +340,20 @@ size_t LidarOdometry::solve(const std::vector<Eigen::Vector3f>& edges,
   }
   pose->linear() = q.toRotationMatrix();
   pose->translation() = t;
+  if (residuals) {
+    *residuals = Residuals();
+    for (const Used& u : last) {
+      const Eigen::Vector3d v = *pose * u.p - u.a;
+      const float r2 =
+          static_cast<float>(u.plane ? std::pow(u.d.dot(v), 2) : v.cross(u.d).squaredNorm());
+      std::vector<uint32_t>& index = u.plane ? residuals->plane_index : residuals->edge_index;
+      std::vector<float>& values = u.plane ? residuals->plane_r2 : residuals->edge_r2;
+      for (size_t j = 0; j < k; ++j) {
+        index.push_back(neighbours[u.first + j]);
+        values.push_back(r2);
+      }
+    }
+  }
   return used;
 }
 
@@ -341,6 +422,8 @@ OdometryResult LidarOdometry::process(const common::PointCloud& sweep) {
   bool replace_map = false;
   std::vector<Eigen::Vector3f> first_edges, first_planes;  // the first sweep, deskewed
   const LocalMaps maps = currentLocalMaps();
+  Residuals residuals;  // of the last registration against `maps`
+  Residuals* scored = c.consistency_sigma > 0 ? &residuals : nullptr;
   if (first) {
     if (result.status != OdometryResult::Status::kReset) {
       result.status = OdometryResult::Status::kFirst;
@@ -353,7 +436,7 @@ OdometryResult LidarOdometry::process(const common::PointCloud& sweep) {
                      std::to_string(c.min_edges) + " needed); following the motion prior";
   } else {
     result.correspondences =
-        solve(edges, planes, maps, predicted, prior_scale, c.association_passes, &pose);
+        solve(edges, planes, maps, predicted, prior_scale, c.association_passes, &pose, scored);
     if (c.deskew && dt > 0) {
       // Deskew with the motion just found. After the second sweep, the first one
       // (mapped raw) is deskewed with the same velocity and the second sweep is
@@ -376,7 +459,8 @@ OdometryResult LidarOdometry::process(const common::PointCloud& sweep) {
       } else if (c.refine_after_deskew &&
                  (found.translation() - step.translation()).norm() > 0.005) {
         // The motion differs from the prediction used to deskew: register again.
-        result.correspondences = solve(edges, planes, maps, predicted, prior_scale, 1, &pose);
+        result.correspondences =
+            solve(edges, planes, maps, predicted, prior_scale, 1, &pose, scored);
         const Eigen::Isometry3d again = sensor_poses_.back().inverse() * pose;
         deskew(features.edges, features.edge_times, again, &edges);
         deskew(features.planes, features.plane_times, again, &planes);
@@ -392,6 +476,11 @@ OdometryResult LidarOdometry::process(const common::PointCloud& sweep) {
     job.planes = transformed(pose, planes);
     last_edges_ = job.edges;
     job.replace = replace_map;
+    // The first two sweeps restart the map: nothing to score yet.
+    if (!replace_map && c.consistency_sigma > 0 &&
+        result.status == OdometryResult::Status::kTracking) {
+      scoreMap(residuals, maps, &job);
+    }
     if (replace_map) {
       job.edges.insert(job.edges.end(), first_edges.begin(), first_edges.end());
       job.planes.insert(job.planes.end(), first_planes.begin(), first_planes.end());

@@ -1,8 +1,10 @@
 // offline_model: runs the LiDAR odometry over the sweeps of a bag, in message
-// order and as fast as the CPU allows, and writes OUT/trajectory.tum (one pose
-// of base_link per sweep, stamped with the sweep's header stamp); then fuses the
-// deskewed sweeps into a TSDF along that trajectory (or along given poses) and
-// writes OUT/mesh_raw.ply and the map OUT/map.tsdf.
+// order and as fast as the CPU allows, and writes OUT/odometry.tum (one pose of
+// base_link per sweep, stamped with the sweep's header stamp); then fuses the
+// deskewed sweeps into a TSDF along that trajectory (or along given poses), each
+// sweep first aligned to the TSDF by ICP, and writes the corrected poses to
+// OUT/trajectory.tum, the mesh to OUT/mesh_raw.ply, its refinement (mesh_refine)
+// to OUT/mesh.ply and the map to OUT/map.tsdf.
 
 #include <algorithm>
 #include <cstdio>
@@ -24,12 +26,15 @@
 #include "hull_modelling/common/progress.h"
 #include "hull_modelling/common/timing.h"
 #include "hull_modelling/common/trajectory.h"
+#include "hull_modelling/mesh/refine.h"
 #include "hull_modelling/odometry/lidar_odometry.h"
 #include "hull_modelling/ros/point_cloud_conversions.h"
 #include "hull_modelling/tsdf/deskew.h"
+#include "hull_modelling/tsdf/icp.h"
 #include "hull_modelling/tsdf/integrator.h"
 #include "hull_modelling/tsdf/io.h"
 #include "hull_modelling/tsdf/mesher.h"
+#include "refine_options.h"
 
 namespace hm = hull_modelling;
 
@@ -48,7 +53,60 @@ struct Options {
   float voxel_size = 0.15f;
   int voxels_per_side = 16;
   hm::tsdf::IntegratorConfig integrator;
+  hm::tsdf::TsdfIcpConfig icp;
+  bool icp_given = false;  ///< --icp or --no-icp on the command line
+  bool refine = true;      ///< refine the mesh into OUT/mesh.ply
+  hm::tools::RefineOptions refine_options;
+  hm::mesh::RefineConfig refine_config;  ///< from refine_options, after parsing
 };
+
+void addIcpOptions(CLI::App& app, Options& options) {
+  hm::tsdf::TsdfIcpConfig& c = options.icp;
+  const auto positive = CLI::PositiveNumber;
+  const auto non_negative = CLI::NonNegativeNumber;
+  app.add_flag("--icp,!--no-icp", c.enabled,
+               "align each sweep to the TSDF before fusing it (default: on along the odometry, "
+               "off along --poses)");
+  app.add_option("--icp-min-map-sweeps", c.min_map_sweeps, "sweeps integrated before ICP starts")
+      ->check(CLI::Range(0, 1000000));
+  app.add_option("--icp-iterations", c.iterations, "Gauss-Newton iterations at most")
+      ->check(CLI::Range(1, 1000));
+  app.add_option("--icp-max-points", c.max_points, "points of a sweep used (subsampled)")
+      ->check(CLI::Range(1, 10000000));
+  app.add_option("--icp-min-range", c.min_range, "m; nearer points are not used")
+      ->check(non_negative);
+  app.add_option("--icp-max-range", c.max_range, "m; farther points are not used")->check(positive);
+  app.add_option("--icp-min-weight", c.min_weight, "weight of a voxel used in the interpolation")
+      ->check(non_negative);
+  app.add_option("--icp-max-correspondence-distance", c.max_correspondence_distance,
+                 "m from the surface; farther points are unmatched")
+      ->check(positive);
+  app.add_option("--icp-robust-scale", c.robust_scale, "m, Cauchy weight scale")->check(positive);
+  app.add_option("--icp-min-points", c.min_points, "fewer matched points: rejected")
+      ->check(CLI::Range(1, 10000000));
+  app.add_option("--icp-min-inlier-fraction", c.min_inlier_fraction,
+                 "fewer matched / used points: rejected")
+      ->check(CLI::Range(0.0, 1.0));
+  app.add_option("--icp-min-observability", c.min_observability,
+                 "eigenvalue of the normalised Hessian of an observed pose direction")
+      ->check(positive);
+  app.add_option("--icp-min-constrained-directions", c.min_constrained_directions,
+                 "fewer observed pose directions: rejected")
+      ->check(CLI::Range(0, 6));
+  app.add_option("--icp-max-translation-step", c.max_translation_step,
+                 "m; a larger correction of a sweep is rejected")
+      ->check(positive);
+  app.add_option("--icp-max-rotation-step", c.max_rotation_step,
+                 "rad; a larger correction of a sweep is rejected")
+      ->check(positive);
+  app.add_option("--icp-convergence-translation", c.convergence_translation,
+                 "m; a smaller step ends the iterations")
+      ->check(non_negative);
+  app.add_option("--icp-convergence-rotation", c.convergence_rotation,
+                 "rad; a smaller step ends the iterations")
+      ->check(non_negative);
+  app.add_option("--icp-threads", c.threads, "threads of the ICP")->check(CLI::Range(1, 64));
+}
 
 void addOdometryOptions(CLI::App& app, hm::odometry::OdometryConfig& o) {
   hm::odometry::FeatureConfig& f = o.features;
@@ -125,6 +183,12 @@ void addOdometryOptions(CLI::App& app, hm::odometry::OdometryConfig& o) {
                  "rad, constant-velocity prior per sweep")
       ->check(positive);
   app.add_option("--min-edges", o.min_edges, "fewer edges: follow the motion prior");
+  app.add_option("--consistency-sigma", o.consistency_sigma,
+                 "m; down-weight map points whose residuals stay above this (0: off)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--consistency-rate", o.consistency_rate,
+                 "rate of the running mean of each map point's squared residual")
+      ->check(CLI::Range(1e-6, 1.0));
   app.add_flag("--deskew,!--no-deskew", o.deskew, "deskew sweeps with the motion estimate");
   app.add_flag("--refine-after-deskew,!--no-refine-after-deskew", o.refine_after_deskew,
                "register once more after deskewing with the motion found");
@@ -150,10 +214,12 @@ std::optional<Eigen::Isometry3d> staticExtrinsic(rosbag::Bag& bag, const std::st
   }
 }
 
-/// Fuses the bag's sweeps into a TSDF along `trajectory` (base_link poses) and
-/// writes the mesh and the map.
-void buildModel(rosbag::Bag& bag, const Options& options, const hm::common::Trajectory& trajectory,
-                const Eigen::Isometry3d& base_T_sensor) {
+/// Fuses the bag's sweeps into a TSDF along `trajectory` (base_link poses),
+/// each aligned to the TSDF first when `icp`, writes the mesh and the map, and
+/// returns the (corrected) base_link pose of every fused sweep.
+hm::common::Trajectory buildModel(rosbag::Bag& bag, const Options& options,
+                                  const hm::common::Trajectory& trajectory,
+                                  const Eigen::Isometry3d& base_T_sensor, bool icp) {
   if (trajectory.size() < 2) throw std::runtime_error("fewer than two poses: no model");
   hm::common::Stopwatch watch;
   hm::tsdf::TsdfLayer layer(options.voxel_size, options.voxels_per_side);
@@ -162,6 +228,10 @@ void buildModel(rosbag::Bag& bag, const Options& options, const hm::common::Traj
   config.height_threshold += static_cast<float>(
       (trajectory.poses().front().transform() * base_T_sensor).translation().z());
   hm::tsdf::TsdfIntegrator integrator(&layer, config);
+  const hm::tsdf::TsdfIcp aligner(layer, options.icp);
+  hm::tsdf::IcpCorrection correction;
+  hm::common::Trajectory fused_poses;
+  std::vector<double> icp_times;
   // Sweeps reach 0.1 s past the last pose's stamp: allow that much extrapolation.
   const hm::tsdf::SensorPoseFunction pose_at =
       hm::tsdf::trajectoryPoseFunction(trajectory, base_T_sensor, 0.2);
@@ -179,15 +249,22 @@ void buildModel(rosbag::Bag& bag, const Options& options, const hm::common::Traj
       continue;  // reported by the odometry pass
     }
     try {
-      integrator.integrateSweep(sweep, pose_at);
+      const hm::tsdf::IcpIntegrationResult r = hm::tsdf::integrateWithIcp(
+          sweep, pose_at, icp ? &aligner : nullptr, &correction, &integrator);
       ++fused;
+      if (r.icp_run) icp_times.push_back(r.icp.seconds);
+      const hm::common::StampedPose pose = hm::common::StampedPose::fromTransform(
+          sweep.stamp, r.world_T_sensor * base_T_sensor.inverse());
+      if (fused_poses.empty() || pose.stamp > fused_poses.endTime()) fused_poses.push_back(pose);
     } catch (const std::runtime_error&) {
       ++outside;  // no pose for this sweep (common::Error)
     }
   }
   progress.finish();
   hm::tsdf::saveLayer(options.out + "/map.tsdf", layer);
-  hm::tsdf::MeshIntegrator mesher(&layer);
+  hm::tsdf::MesherConfig mesher_config;
+  mesher_config.colour_mode = hm::tsdf::MeshColourMode::kNone;  // LiDAR sweeps carry no colour
+  hm::tsdf::MeshIntegrator mesher(&layer, mesher_config);
   mesher.update(false);
   const hm::common::TriangleMesh mesh = mesher.combinedMesh();
   hm::common::writePly(options.out + "/mesh_raw.ply", mesh);
@@ -196,6 +273,24 @@ void buildModel(rosbag::Bag& bag, const Options& options, const hm::common::Traj
       "in %s/mesh_raw.ply, map in %s/map.tsdf; %.1f s\n",
       fused, outside, options.voxel_size, layer.blockCount(), mesh.triangles.size(),
       options.out.c_str(), options.out.c_str(), watch.seconds());
+  if (icp) {
+    std::printf("ICP: %s; %.1f ms median, %.1f ms 95th percentile per sweep\n",
+                correction.summary().c_str(), 1e3 * hm::common::percentile(icp_times, 0.5),
+                1e3 * hm::common::percentile(icp_times, 0.95));
+  } else {
+    std::printf("ICP off\n");
+  }
+  if (options.refine && !mesh.triangles.empty()) {
+    hm::mesh::RefineReport report;
+    const hm::common::TriangleMesh refined =
+        hm::mesh::refineMesh(mesh, options.refine_config, &report, nullptr, !options.quiet);
+    hm::common::writePly(options.out + "/mesh.ply", refined);
+    std::printf("refined mesh in %s/mesh.ply:\n%s", options.out.c_str(),
+                hm::mesh::formatRefineReport(report).c_str());
+  } else if (options.refine) {
+    std::printf("no triangles: nothing to refine\n");
+  }
+  return fused_poses;
 }
 
 int run(Options& options) {
@@ -219,7 +314,13 @@ int run(Options& options) {
                    "offline_model: warning: no %s <- %s in /tf_static; using the identity\n",
                    options.base_frame.c_str(), first->header.frame_id.c_str());
     }
-    buildModel(bag, options, given, extrinsic.value_or(Eigen::Isometry3d::Identity()));
+    const bool icp = options.icp_given && options.icp.enabled;
+    const hm::common::Trajectory fused =
+        buildModel(bag, options, given, extrinsic.value_or(Eigen::Isometry3d::Identity()), icp);
+    const std::string tum = options.out + "/trajectory.tum";
+    hm::common::writeTum(tum, fused);
+    std::printf("%zu poses of %s%s in %s\n", fused.size(), options.base_frame.c_str(),
+                icp ? " (corrected by ICP)" : "", tum.c_str());
     return 0;
   }
   hm::common::Stopwatch watch;
@@ -290,10 +391,19 @@ int run(Options& options) {
   progress.finish();
   if (!odometry) throw std::runtime_error("no usable sweep on " + options.topic);
   odometry->waitForMapping();
+  // The odometry alone, and as the final estimate until ICP corrects it.
   const std::string tum = options.out + "/trajectory.tum";
+  hm::common::writeTum(options.out + "/odometry.tum", odometry->trajectory());
   hm::common::writeTum(tum, odometry->trajectory());
-  if (options.poses.empty() && options.tsdf) {
-    buildModel(bag, options, odometry->trajectory(), options.odometry.base_T_sensor);
+  const bool icp = options.tsdf && options.icp.enabled;
+  size_t final_poses = odometry->trajectory().size();
+  if (options.tsdf) {
+    const hm::common::Trajectory fused =
+        buildModel(bag, options, odometry->trajectory(), options.odometry.base_T_sensor, icp);
+    if (icp) {
+      hm::common::writeTum(tum, fused);
+      final_poses = fused.size();
+    }
   }
 
   const double median = hm::common::percentile(times, 0.5),
@@ -305,8 +415,9 @@ int run(Options& options) {
       resets ? (", " + std::to_string(resets) + " resets").c_str() : "", 1e3 * median, 1e3 * p95,
       watch.seconds());
   if (warnings > 5) std::printf("%zu warnings (the first 5 shown)\n", warnings);
-  std::printf("%zu poses of %s in %s\n", odometry->trajectory().size(), options.base_frame.c_str(),
-              tum.c_str());
+  std::printf("%zu poses of %s%s in %s, the odometry alone in %s/odometry.tum\n", final_poses,
+              options.base_frame.c_str(), icp ? " (corrected by ICP)" : "", tum.c_str(),
+              options.out.c_str());
   return 0;
 }
 
@@ -314,8 +425,9 @@ int run(Options& options) {
 
 int main(int argc, char** argv) {
   CLI::App app{
-      "Runs the LiDAR odometry over a bag's sweeps (OUT/trajectory.tum), fuses them into a TSDF "
-      "and writes OUT/mesh_raw.ply and OUT/map.tsdf."};
+      "Runs the LiDAR odometry over a bag's sweeps (OUT/odometry.tum), fuses them into a TSDF, "
+      "each aligned to it by ICP first, and writes the corrected poses OUT/trajectory.tum, "
+      "OUT/mesh_raw.ply, the refined OUT/mesh.ply and the map OUT/map.tsdf."};
   app.option_defaults()->always_capture_default();
   Options options;
   options.odometry.asynchronous_mapping = false;  // reproducible by default
@@ -346,13 +458,23 @@ int main(int argc, char** argv) {
   app.add_option("--tsdf-threads", t.threads, "threads of the integrator")
       ->check(CLI::Range(1, 64));
   addOdometryOptions(app, options.odometry);
+  addIcpOptions(app, options);
+  app.add_flag("--refine,!--no-refine", options.refine,
+               "refine the mesh into OUT/mesh.ply (the options below are those of refine_mesh)");
+  options.refine_options.color_mode = "height";
+  hm::tools::addRefineOptions(app, &options.refine_options);
   try {
     app.parse(argc, argv);
+    options.icp_given = app.get_option("--icp")->count() > 0;
+    options.refine_config = options.refine_options.finish();
   } catch (const CLI::CallForHelp& e) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
     std::fprintf(stderr, "offline_model: %s (see --help)\n", e.what());
     return e.get_exit_code() ? e.get_exit_code() : 2;
+  } catch (const std::invalid_argument& e) {
+    std::fprintf(stderr, "offline_model: %s (see --help)\n", e.what());
+    return 2;
   }
   if (!(options.odometry.features.r_max > options.odometry.features.r_min)) {
     std::fprintf(stderr, "offline_model: --r-max must exceed --r-min\n");

@@ -106,7 +106,7 @@ class RayCaster {
           if (w > 0.0f) {
             if (blk == nullptr) blk = blockFor(block);
             update(&blk->voxel(local), std::min(sdf, p_.truncation), w, intensity, color);
-            blk->updated = true;
+            blk->markUpdated();
           }
         }
       }

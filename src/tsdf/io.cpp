@@ -190,7 +190,7 @@ TsdfLayer loadLayer(const std::string& path) {
         r.fail("block " + std::to_string(b) + " holds a non-finite or negative voxel value");
       }
     }
-    block.updated = true;
+    block.markUpdated();
   }
   return layer;
 }

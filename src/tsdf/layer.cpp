@@ -90,16 +90,16 @@ std::vector<Index3> TsdfLayer::blockIndices() const {
   return out;
 }
 
-std::vector<Index3> TsdfLayer::updatedBlocks() const {
+std::vector<Index3> TsdfLayer::updatedBlocks(unsigned consumers) const {
   std::vector<Index3> out;
   for (const auto& kv : blocks_) {
-    if (kv.second->updated) out.push_back(kv.first);
+    if (kv.second->isUpdated(consumers)) out.push_back(kv.first);
   }
   return out;
 }
 
-void TsdfLayer::clearUpdated() {
-  for (auto& kv : blocks_) kv.second->updated = false;
+void TsdfLayer::clearUpdated(unsigned consumers) {
+  for (auto& kv : blocks_) kv.second->clearUpdated(consumers);
 }
 
 }  // namespace tsdf

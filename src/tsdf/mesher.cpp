@@ -416,7 +416,7 @@ void MeshIntegrator::update(bool only_updated_blocks, bool clear_flags) {
   std::vector<Index3> updated;
   std::unordered_set<Index3, Index3Hash> normals_only;
   if (only_updated_blocks) {
-    updated = layer_->updatedBlocks();
+    updated = layer_->updatedBlocks(kMesh);
     // Block N's cubes read the voxels of N + {0, 1}^3: a changed block B is
     // re-meshed with B + {-1, 0}^3. The gradients at N's lower faces also read
     // N + o with one component of o -1 and the others 0 or 1: the 12 blocks B + o
@@ -465,9 +465,9 @@ void MeshIntegrator::update(bool only_updated_blocks, bool clear_flags) {
   remeshed_ = todo.size();
   if (clear_flags && mutable_layer_ != nullptr) {
     if (only_updated_blocks) {
-      for (const Index3& b : updated) mutable_layer_->block(b)->updated = false;
+      for (const Index3& b : updated) mutable_layer_->block(b)->clearUpdated(kMesh);
     } else {
-      mutable_layer_->clearUpdated();
+      mutable_layer_->clearUpdated(kMesh);
     }
   }
 }

@@ -99,14 +99,21 @@ TEST_F(OfflineModel, WritesOneBaseLinkPosePerSweepWithTheSweepStamps) {
   // No temporary file left behind; the MAV never climbs in 2 s, so the model is empty.
   std::vector<std::string> files = out.list();
   std::sort(files.begin(), files.end());
-  EXPECT_EQ(files, (std::vector<std::string>{"map.tsdf", "mesh_raw.ply", "trajectory.tum"}));
+  EXPECT_EQ(files, (std::vector<std::string>{"map.tsdf", "mesh_raw.ply", "odometry.tum",
+                                             "trajectory.tum"}));
+  // Nothing was fused, so ICP never ran and the final estimate is the odometry.
+  EXPECT_NE(r.output.find("ICP: 0 accepted, 0 rejected"), std::string::npos) << r.output;
+  const common::Trajectory odometry = common::readTum(out.file("odometry.tum"));
 
   const std::vector<ros::Time> stamps = sweepStamps(bag_);
   ASSERT_EQ(stamps.size(), 20u);
   const common::Trajectory tum = common::readTum(out.file("trajectory.tum"));
   ASSERT_EQ(tum.size(), stamps.size());
+  ASSERT_EQ(odometry.size(), stamps.size());
   for (size_t i = 0; i < stamps.size(); ++i) {
     EXPECT_NEAR(tum.poses()[i].stamp, stamps[i].toSec(), 1e-9) << i;
+    EXPECT_NEAR(odometry.poses()[i].stamp, stamps[i].toSec(), 1e-9) << i;
+    EXPECT_TRUE(tum.poses()[i].transform().isApprox(odometry.poses()[i].transform(), 1e-9)) << i;
   }
   // The first pose starts the odom frame.
   EXPECT_TRUE(tum.poses().front().transform().isApprox(Eigen::Isometry3d::Identity()));
@@ -120,6 +127,24 @@ TEST_F(OfflineModel, WritesOneBaseLinkPosePerSweepWithTheSweepStamps) {
   ASSERT_EQ(run("--bag " + bag_ + " --out " + again.path() + " --quiet").status, 0);
   EXPECT_EQ(test::readText(again.file("trajectory.tum")),
             test::readText(out.file("trajectory.tum")));
+
+  // Without the TSDF there is no ICP: both files hold the odometry.
+  TempDir odometry_only;
+  const ToolRun n = run("--bag " + bag_ + " --out " + odometry_only.path() + " --quiet --no-tsdf");
+  ASSERT_EQ(n.status, 0) << n.output;
+  EXPECT_EQ(test::readText(odometry_only.file("trajectory.tum")),
+            test::readText(odometry_only.file("odometry.tum")));
+  EXPECT_FALSE(test::fileExists(odometry_only.file("mesh_raw.ply")));
+}
+
+TEST_F(OfflineModel, BadIcpOptionsAreRefused) {
+  TempDir out;
+  for (const std::string bad : {"--icp-iterations 0", "--icp-min-inlier-fraction 2",
+                                "--icp-max-translation-step -1", "--icp-max-points x"}) {
+    const ToolRun r = run("--bag " + bag_ + " --out " + out.path() + " --quiet " + bad);
+    EXPECT_NE(r.status, 0) << bad;
+    EXPECT_EQ(lineCount(r.output), 1u) << bad << ": " << r.output;
+  }
 }
 
 TEST_F(OfflineModel, WithoutTfStaticUsesTheIdentityAndSkipsAMalformedSweep) {
@@ -204,4 +229,61 @@ TEST(OfflineModelTsdf, FusesAlongGivenPosesIntoAMapWhoseSurfaceIsTheQuay) {
   }
   ASSERT_TRUE(std::isfinite(crossing)) << "no zero crossing above the pad";
   EXPECT_NEAR(crossing, quay_z, 0.05);
+  // Along given poses ICP is off unless asked for; trajectory.tum holds the poses used.
+  EXPECT_NE(r.output.find("ICP off"), std::string::npos) << r.output;
+  const common::Trajectory truth = common::readTum(dir.file("ground_truth/mav.tum"));
+  const common::Trajectory used = common::readTum(out.file("trajectory.tum"));
+  ASSERT_GT(used.size(), 50u);
+  for (const common::StampedPose& p : used.poses()) {
+    const auto t = truth.at(p.stamp);
+    ASSERT_TRUE(t) << p.stamp;
+    EXPECT_LT((t->translation - p.translation).norm(), 1e-6) << p.stamp;
+  }
+
+  // Poses that start to drift by 10 cm/s (and 0.5 deg/s in yaw) once the MAV is
+  // 2.5 m up (fusion starts at 1.5 m, ICP 10 sweeps later): with --icp the corrected trajectory
+  // stays much nearer the truth.
+  std::vector<common::StampedPose> drifted;
+  const double z0 = truth.poses().front().translation.z();
+  double t0 = truth.endTime();
+  for (const common::StampedPose& p : truth.poses()) {
+    if (p.translation.z() > z0 + 2.5) {
+      t0 = p.stamp;
+      break;
+    }
+  }
+  ASSERT_LT(t0, truth.endTime() - 1.9) << "the MAV does not climb early enough";
+  for (const common::StampedPose& p : truth.poses()) {
+    const double dt = std::max(0.0, p.stamp - t0);
+    Eigen::Isometry3d drift = Eigen::Isometry3d::Identity();
+    drift.linear() = Eigen::AngleAxisd(0.5 * M_PI / 180.0 * dt, Eigen::Vector3d::UnitZ()).matrix();
+    drift.translation() = Eigen::Vector3d(0.06, -0.06, 0.05) * dt;
+    // About the first pose, as an odometry frame started there would drift.
+    const Eigen::Isometry3d first = truth.poses().front().transform();
+    drifted.push_back(common::StampedPose::fromTransform(
+        p.stamp, first * drift * first.inverse() * p.transform()));
+  }
+  common::writeTum(dir.file("drifted.tum"), common::Trajectory(drifted));
+  TempDir corrected_out;
+  const ToolRun with_icp = run("--bag " + bag + " --out " + corrected_out.path() + " --poses " +
+                               dir.file("drifted.tum") + " --voxel-size 0.1 --quiet --icp");
+  ASSERT_EQ(with_icp.status, 0) << with_icp.output;
+  EXPECT_NE(with_icp.output.find("corrected by ICP"), std::string::npos) << with_icp.output;
+  const common::Trajectory corrected = common::readTum(corrected_out.file("trajectory.tum"));
+  const common::Trajectory drifting(drifted);
+  // Errors over the last 1.5 s.
+  double drift_error = 0.0, corrected_error = 0.0;
+  size_t n = 0;
+  for (const common::StampedPose& p : corrected.poses()) {
+    if (p.stamp < corrected.endTime() - 1.5) continue;
+    const Eigen::Vector3d t = truth.at(p.stamp)->translation;
+    corrected_error += (p.translation - t).norm();
+    drift_error += (drifting.at(p.stamp)->translation - t).norm();
+    ++n;
+  }
+  ASSERT_GT(n, 10u);
+  drift_error /= n;
+  corrected_error /= n;
+  EXPECT_GT(drift_error, 0.08);
+  EXPECT_LT(corrected_error, 0.5 * drift_error) << with_icp.output;
 }

@@ -6,10 +6,12 @@
 
 #include <atomic>
 #include <condition_variable>
+#include <cstdint>
 #include <memory>
 #include <mutex>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include <Eigen/Geometry>
 
@@ -45,11 +47,21 @@ struct OdometryConfig {
   /// and along its extent (at least), m.
   double max_fit_spread = 0.05;
   double min_fit_extent = 0.1;
-  int association_passes = 2;             ///< re-association passes per sweep
-  int solver_iterations = 5;              ///< Ceres iterations per pass
-  double correspondence_sigma = 0.05;     ///< m, expected point-to-line/plane distance
-  double robust_loss = 0.1;               ///< m, Cauchy loss scale
-  double near_range = 20.0;               ///< m; weight 1 / (1 + range / near_range)
+  int association_passes = 2;          ///< re-association passes per sweep
+  int solver_iterations = 5;           ///< Ceres iterations per pass
+  double correspondence_sigma = 0.05;  ///< m, expected point-to-line/plane distance
+  double robust_loss = 0.1;            ///< m, Cauchy loss scale
+  double near_range = 20.0;            ///< m; weight 1 / (1 + range / near_range)
+  /// Consistency of the map: each map point keeps the running mean square of the
+  /// residuals of the correspondences it took part in (m^2), moved towards each
+  /// sweep's value by consistency_rate; a correspondence then weighs
+  /// sigma^2 / (sigma^2 + the mean score of its neighbours), sigma being
+  /// consistency_sigma (m). Parts of the scene that move against the rest (the
+  /// quays seen from a rolling ship) fade out of the registration. 0 disables
+  /// it (the default: on simulated surveys in waves it helped on one seed and
+  /// hurt on others; calm water and the tank were unchanged within 1 cm).
+  double consistency_sigma = 0.0;
+  double consistency_rate = 0.05;         ///< in (0, 1]
   double prior_translation_sigma = 0.03;  ///< m, constant-velocity prior per sweep
   double prior_rotation_sigma = 0.01;     ///< rad
   size_t min_edges = 40;                  ///< fewer edges: warn and follow the motion prior
@@ -100,12 +112,19 @@ class LidarOdometry {
   const OdometryConfig& config() const { return config_; }
 
  private:
-  struct Solution;
   struct LocalMaps {
-    std::shared_ptr<const LocalMap> edges, planes;
+    std::shared_ptr<LocalMap> edges, planes;
+  };
+  /// Squared residuals (m^2) of the last registration, once per neighbour used.
+  struct Residuals {
+    std::vector<uint32_t> edge_index, plane_index;  ///< into the local maps
+    std::vector<float> edge_r2, plane_r2;
   };
   struct Job {
     std::vector<Eigen::Vector3f> edges, planes;
+    /// Map points and the squared residuals their scores move towards.
+    std::vector<Eigen::Vector3f> scored_edges, scored_planes;
+    std::vector<float> edge_r2, plane_r2;
     Eigen::Vector3f centre;
     bool rebuild = false;
     bool replace = false;  ///< clear the maps first
@@ -113,7 +132,10 @@ class LidarOdometry {
   size_t solve(const std::vector<Eigen::Vector3f>& edges,
                const std::vector<Eigen::Vector3f>& planes, const LocalMaps& maps,
                const Eigen::Isometry3d& prior, double prior_scale, int passes,
-               Eigen::Isometry3d* pose) const;
+               Eigen::Isometry3d* pose, Residuals* residuals = nullptr) const;
+  /// Moves the scores of the local maps' points towards the residuals and
+  /// queues the same change for the global maps.
+  void scoreMap(const Residuals& residuals, const LocalMaps& maps, Job* job) const;
   void runJob(const Job& job);
   void mappingLoop();
   LocalMaps currentLocalMaps() const;

@@ -24,7 +24,8 @@ namespace tsdf {
 /// common::IoError when the file cannot be written.
 void saveLayer(const std::string& path, const TsdfLayer& layer);
 
-/// Reads a layer written by saveLayer; every loaded block is flagged `updated`.
+/// Reads a layer written by saveLayer; every loaded block is flagged updated
+/// for every consumer.
 /// Throws common::IoError when the file cannot be read and common::FormatError,
 /// naming the reason, for a wrong magic or version, impossible sizes, a
 /// duplicate block, non-finite or negative values, or a truncated file.

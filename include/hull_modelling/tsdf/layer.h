@@ -34,6 +34,31 @@ struct Index3Hash {
   }
 };
 
+/// The consumers of block changes. Each has its own flag in every block, so each
+/// sees every block changed since it last cleared its flag.
+enum UpdateConsumer : uint8_t {
+  kMesh = 1u << 0,  ///< MeshIntegrator
+  kEsdf = 1u << 1,  ///< EsdfIntegrator
+  kAllConsumers = kMesh | kEsdf,
+};
+
+/// One change flag per UpdateConsumer (a bit mask).
+class UpdateFlags {
+ public:
+  /// true flags a change for every consumer, false clears every flag.
+  UpdateFlags& operator=(bool changed) {
+    bits_ = changed ? static_cast<uint8_t>(kAllConsumers) : uint8_t{0};
+    return *this;
+  }
+  /// True when the flag of any of `consumers` (a mask) is set.
+  bool test(unsigned consumers = kAllConsumers) const { return (bits_ & consumers) != 0u; }
+  void clear(unsigned consumers = kAllConsumers) { bits_ &= static_cast<uint8_t>(~consumers); }
+  uint8_t bits() const { return bits_; }
+
+ private:
+  uint8_t bits_ = 0u;
+};
+
 class Block {
  public:
   Block(const Index3& index, int voxels_per_side, float voxel_size);
@@ -52,8 +77,15 @@ class Block {
   std::vector<TsdfVoxel>& voxels() { return voxels_; }
   const std::vector<TsdfVoxel>& voxels() const { return voxels_; }
 
-  /// Set when a voxel of the block changes; cleared by whoever consumes it (the mesher).
-  bool updated = false;
+  /// Whoever changes a voxel of the block calls markUpdated(); each consumer reads
+  /// and clears its own flag.
+  void markUpdated() { updated = true; }
+  /// True when the flag of any of `consumers` (e.g. kMesh, kMesh | kEsdf) is set.
+  bool isUpdated(unsigned consumers = kAllConsumers) const { return updated.test(consumers); }
+  void clearUpdated(unsigned consumers = kAllConsumers) { updated.clear(consumers); }
+
+  /// The flags; `updated = true` is markUpdated().
+  UpdateFlags updated;
 
  private:
   Index3 index_;
@@ -88,9 +120,10 @@ class TsdfLayer {
   size_t blockCount() const { return blocks_.size(); }
   size_t memoryBytes() const;
   std::vector<Index3> blockIndices() const;
-  /// Indices of the blocks whose `updated` flag is set.
-  std::vector<Index3> updatedBlocks() const;
-  void clearUpdated();
+  /// Indices of the blocks with the flag of any of `consumers` set.
+  std::vector<Index3> updatedBlocks(unsigned consumers = kAllConsumers) const;
+  /// Clears the flags of `consumers` in every block.
+  void clearUpdated(unsigned consumers = kAllConsumers);
   void clear() { blocks_.clear(); }
 
  private:

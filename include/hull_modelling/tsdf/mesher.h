@@ -81,13 +81,13 @@ common::Rgb heightColour(float z, float z_min, float z_max);
 
 class MeshIntegrator {
  public:
-  /// Keeps the layer pointer; update() may clear the blocks' `updated` flags.
+  /// Keeps the layer pointer; update() may clear the blocks' kMesh flags.
   /// Throws std::invalid_argument on a null layer.
   MeshIntegrator(TsdfLayer* layer, MesherConfig config = MesherConfig());
   /// A read-only layer: update() never clears flags (the owner does).
   MeshIntegrator(const TsdfLayer* layer, MesherConfig config = MesherConfig());
 
-  /// Re-meshes the blocks whose `updated` flag is set and the 7 below each (whose
+  /// Re-meshes the blocks whose kMesh flag is set and the 7 below each (whose
   /// cubes reach into it), and refreshes the normals of the 12 whose vertex
   /// gradients read it across a lower face; or re-meshes every block when
   /// !only_updated_blocks. The result equals a full re-mesh. Clears the flags of

@@ -182,3 +182,26 @@ TEST(LidarOdometry, AsynchronousMappingGivesTheSameKindOfResult) {
   EXPECT_GT(odom.mapPoints().size(), 500u);
   EXPECT_GT(odom.localMapPoints().size(), 500u);
 }
+
+TEST(LidarOdometry, MapConsistencyScoresKeepARigidSceneAccurate) {
+  // In a rigid scene every map point agrees with the others: scoring them must
+  // not bias the registration. 2 s at 0.5 m/s in the hall with the scores on.
+  const sim::World world = hallWorld();
+  sim::RayCaster caster(world);
+  sim::LidarSimulator lidar(caster, sim::LidarConfig());
+  odometry::OdometryConfig c = syncConfig();
+  c.consistency_sigma = 0.05;
+  c.consistency_rate = 0.2;
+  odometry::LidarOdometry odom(c);
+  for (int k = 0; k < 20; ++k) {
+    const auto r = odom.process(lidar.sweep(
+        5.0 + 0.1 * k, [&](double t) { return pose(1.0 + 0.5 * (t - 5.0), 1, 1.5, 0.3); }, k));
+    if (k > 0) {
+      ASSERT_EQ(r.status, odometry::OdometryResult::Status::kTracking) << r.message;
+    }
+  }
+  const Eigen::Vector3d moved = odom.trajectory().poses().back().translation;
+  const Eigen::Vector3d truth =
+      pose(1, 1, 1.5, 0.3).linear().transpose() * Eigen::Vector3d(0.95, 0, 0);
+  EXPECT_LT((moved - truth).norm(), 0.05) << moved.transpose() << " | " << truth.transpose();
+}

@@ -216,7 +216,7 @@ bool sameLayers(const TsdfLayer& a, const TsdfLayer& b) {
   for (const Index3& index : a.blockIndices()) {
     const Block* x = a.block(index);
     const Block* y = b.block(index);
-    if (y == nullptr || x->updated != y->updated) return false;
+    if (y == nullptr || x->updated.bits() != y->updated.bits()) return false;
     for (size_t i = 0; i < x->voxels().size(); ++i) {
       const TsdfVoxel& u = x->voxels()[i];
       const TsdfVoxel& v = y->voxels()[i];
@@ -320,7 +320,7 @@ TEST(TsdfIntegrator, WeightedAverageOfTwoMeasurementsMatchesHandComputation) {
   ASSERT_NE(truncated, nullptr);
   EXPECT_NEAR(truncated->distance, (w1 * 0.35 + w2 * 0.35) / (w1 + w2), 1e-6);
   EXPECT_NE(layer.block(Index3(2, 0, 0)), nullptr);
-  EXPECT_TRUE(layer.block(Index3(2, 0, 0))->updated);
+  EXPECT_EQ(layer.block(Index3(2, 0, 0))->updated.bits(), kAllConsumers);
   // Off the ray nothing changes.
   EXPECT_EQ(layer.voxel(Index3(18, 1, 0))->weight, 0.0f);
 }
@@ -625,9 +625,10 @@ TEST(TsdfIo, SaveAndLoadRoundTripExactly) {
   const TsdfLayer loaded = loadLayer(dir.file("map.tsdf"));
   EXPECT_EQ(loaded.voxelSize(), layer.voxelSize());
   EXPECT_EQ(loaded.voxelsPerSide(), layer.voxelsPerSide());
-  EXPECT_EQ(loaded.updatedBlocks().size(), loaded.blockCount());  // all to be meshed
+  EXPECT_EQ(loaded.updatedBlocks(kMesh).size(), loaded.blockCount());  // all to be meshed
+  EXPECT_EQ(loaded.updatedBlocks(kEsdf).size(), loaded.blockCount());
   layer.clearUpdated();
-  for (const Index3& b : layer.blockIndices()) layer.block(b)->updated = true;
+  for (const Index3& b : layer.blockIndices()) layer.block(b)->markUpdated();
   EXPECT_TRUE(sameLayers(layer, loaded));
   // The file is deterministic: saving the loaded layer gives the same bytes.
   saveLayer(dir.file("again.tsdf"), loaded);

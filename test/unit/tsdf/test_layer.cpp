@@ -26,8 +26,18 @@ TEST(TsdfLayer, BlocksAreAllocatedOnDemandAndFlaggedWhenUpdated) {
   Block* b = layer.block(Index3(-2, 0, 0));
   ASSERT_NE(b, nullptr);
   EXPECT_TRUE(b->origin().isApprox(Eigen::Vector3f(-1.6f, 0.0f, 0.0f)));
-  b->updated = true;
+  b->markUpdated();
   EXPECT_EQ(layer.updatedBlocks().size(), 1u);
+  // Each consumer clears only its own flag.
+  layer.clearUpdated(kMesh);
+  EXPECT_TRUE(layer.updatedBlocks(kMesh).empty());
+  EXPECT_EQ(layer.updatedBlocks(kEsdf).size(), 1u);
+  EXPECT_TRUE(b->isUpdated(kMesh | kEsdf));
+  EXPECT_FALSE(b->isUpdated(kMesh));
+  b->clearUpdated(kEsdf);
+  EXPECT_FALSE(b->isUpdated());
+  b->updated = true;  // the older spelling of markUpdated()
+  EXPECT_EQ(b->updated.bits(), kAllConsumers);
   layer.clearUpdated();
   EXPECT_TRUE(layer.updatedBlocks().empty());
   EXPECT_GT(layer.memoryBytes(), 64u * sizeof(TsdfVoxel));

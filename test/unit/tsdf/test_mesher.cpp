@@ -307,7 +307,8 @@ TEST(MesherIncremental, RemeshesTheChangedBlockAndItsNeighboursOnly) {
   MeshIntegrator mesher(&layer);
   mesher.update();
   EXPECT_EQ(mesher.remeshedCount(), layer.blockCount());
-  EXPECT_TRUE(layer.updatedBlocks().empty());
+  EXPECT_TRUE(layer.updatedBlocks(kMesh).empty());
+  EXPECT_EQ(layer.updatedBlocks(kEsdf).size(), layer.blockCount());  // not the mesher's
   const common::TriangleMesh before = mesher.combinedMesh();
   mesher.update();
   EXPECT_EQ(mesher.remeshedCount(), 0u);
@@ -329,7 +330,8 @@ TEST(MesherIncremental, RemeshesTheChangedBlockAndItsNeighboursOnly) {
     EXPECT_LE((b - changed).cwiseAbs().maxCoeff(), 1);
     EXPECT_LE(((b - changed).array() == 1).count(), 1);
   }
-  EXPECT_FALSE(block->updated);
+  EXPECT_FALSE(block->isUpdated(kMesh));
+  EXPECT_TRUE(block->isUpdated(kEsdf));
   const common::TriangleMesh incremental = mesher.combinedMesh();
   EXPECT_FALSE(incremental.vertices.points == before.vertices.points);
 
@@ -349,7 +351,7 @@ TEST(MesherIncremental, RemeshesTheChangedBlockAndItsNeighboursOnly) {
   // A const layer keeps its flags.
   block->updated = true;
   full.update();
-  EXPECT_TRUE(block->updated);
+  EXPECT_TRUE(block->isUpdated(kMesh));
   EXPECT_EQ(full.remeshedCount(), 8u);
 
   // Rounds of noise in a few meshed blocks: the incremental mesh stays the full one.

@@ -5,6 +5,7 @@
 // mean and maximum of the translation error, and the RMSE as a percentage of the
 // distance travelled by the reference.
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <string>
@@ -51,7 +52,11 @@ int run(const Options& options) {
   }
   const double percent = e.path_length > 0 ? 100.0 * e.rmse / e.path_length : 0.0;
   const Eigen::Vector3d t = e.alignment.translation();
-  const Eigen::Vector3d ypr = e.alignment.rotation().eulerAngles(2, 1, 0) * 180.0 / M_PI;
+  const Eigen::Matrix3d r = e.alignment.rotation();
+  const double deg = 180.0 / M_PI;
+  const Eigen::Vector3d ypr(std::atan2(r(1, 0), r(0, 0)) * deg,
+                            std::asin(std::clamp(-r(2, 0), -1.0, 1.0)) * deg,
+                            std::atan2(r(2, 1), r(2, 2)) * deg);
   std::printf("poses matched       %zu of %zu\n", e.matched, estimate.size());
   std::printf("path length         %.3f m\n", e.path_length);
   std::printf("ATE RMSE            %.4f m (%.3f %% of the distance)\n", e.rmse, percent);

@@ -32,6 +32,9 @@ int main(int argc, char** argv) {
   app.add_option("--cloud-spacing", cloud_spacing, "ground-truth cloud spacing, m")
       ->check(CLI::PositiveNumber);
   app.add_option("--tide", config.motion.tide_amplitude, "tide amplitude, m");
+  bool calm = false;
+  app.add_flag("--calm", calm,
+               "a calm harbour: the moored ship rises with the tide only (no waves)");
   app.add_option("--mav-camera-rate", config.mav_camera_rate, "MAV images per second (0: none)")
       ->check(CLI::NonNegativeNumber);
   app.add_option("--auv-camera-rate", config.auv_camera_rate, "AUV images per second (0: none)")
@@ -40,6 +43,11 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0, 586));
   app.add_flag("--quiet", quiet, "no progress output");
   CLI11_PARSE(app, argc, argv);
+  if (calm) {
+    config.motion.heave_amplitude = 0.0;
+    config.motion.roll_amplitude = 0.0;
+    config.motion.pitch_amplitude = 0.0;
+  }
   config.tank.marker_id = config.hull.marker_id;
   try {
     std::vector<std::string> scenarios = {scenario};

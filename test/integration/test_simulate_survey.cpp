@@ -151,6 +151,23 @@ TEST(SimulateSurvey, ToolRejectsBadArgumentsWithANonZeroExit) {
   EXPECT_TRUE(test::fileExists(dir.file("mav.bag")));
 }
 
+TEST(SimulateSurvey, CalmStopsTheWavesButNotTheTide) {
+  TempDir calm, waves;
+  const std::string args =
+      " --world hull --scenario mav --duration 0.2 --rows 8 --columns 512 --cloud-spacing 2 "
+      "--quiet --out ";
+  ASSERT_EQ(run("--calm" + args + calm.path()), 0);
+  ASSERT_EQ(run(args + waves.path()), 0);
+  const std::string c = readText(calm.file("ground_truth/parameters.json"));
+  const std::string w = readText(waves.file("ground_truth/parameters.json"));
+  for (const char* key :
+       {"\"heave_amplitude\": 0,", "\"roll_amplitude\": 0,", "\"pitch_amplitude\": 0,"}) {
+    EXPECT_NE(c.find(key), std::string::npos) << key << "\n" << c;
+    EXPECT_EQ(w.find(key), std::string::npos) << key << "\n" << w;
+  }
+  EXPECT_NE(c.find("\"tide_amplitude\": 0.3"), std::string::npos) << c;
+}
+
 TEST(SimulateSurvey, AuvBagHoldsSonarPingsAndUnderwaterImages) {
   TempDir dir;
   sim::SurveyConfig c = smallSurvey(4);

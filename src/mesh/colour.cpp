@@ -6,10 +6,9 @@
 #include <limits>
 #include <stdexcept>
 
-#include <nanoflann.hpp>
-
 #include "hull_modelling/common/cloud_io.h"
 #include "hull_modelling/common/error.h"
+#include "hull_modelling/common/kd_tree.h"
 #include "hull_modelling/common/ply_io.h"
 #include "hull_modelling/mesh/closest_point.h"
 #include "refine_parallel.h"
@@ -46,19 +45,8 @@ common::Rgb turbo(double x) {
   return common::Rgb{toByte(r), toByte(g), toByte(b)};
 }
 
-struct CloudAdaptor {
-  const std::vector<Eigen::Vector3f>* points;
-  size_t kdtree_get_point_count() const { return points->size(); }
-  float kdtree_get_pt(size_t i, size_t dim) const { return (*points)[i][dim]; }
-  template <class Box>
-  bool kdtree_get_bbox(Box&) const {
-    return false;
-  }
-};
-
-using CloudTree =
-    nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, CloudAdaptor>,
-                                        CloudAdaptor, 3, size_t>;
+using CloudAdaptor = common::PointsAdaptor;
+using CloudTree = common::PointsKdTree;
 
 }  // namespace
 

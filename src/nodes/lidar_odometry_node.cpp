@@ -36,6 +36,7 @@
 #include "hull_modelling/common/trajectory.h"
 #include "hull_modelling/odometry/lidar_odometry.h"
 #include "hull_modelling/ros/point_cloud_conversions.h"
+#include "hull_modelling/ros/save_file.h"
 
 using namespace hull_modelling;
 
@@ -403,7 +404,7 @@ class LidarOdometryNode {
       std::lock_guard<std::mutex> lock(core_mutex_);
       if (odometry_) trajectory = odometry_->trajectory();
     }
-    return save(req.path, res, [&] {
+    return nodes::answerSaveFile("lidar_odometry", "saving", req.path, res, [&] {
       common::writeTum(req.path, trajectory);
       return std::to_string(trajectory.size()) + " poses written to " + req.path;
     });
@@ -420,33 +421,10 @@ class LidarOdometryNode {
     }
     cloud.frame_id = config_.odom_frame;
     cloud.width = static_cast<uint32_t>(cloud.points.size());
-    return save(req.path, res, [&] {
+    return nodes::answerSaveFile("lidar_odometry", "saving", req.path, res, [&] {
       common::writePly(req.path, cloud);
       return std::to_string(cloud.size()) + " map points written to " + req.path;
     });
-  }
-
-  // Runs `write` and reports its outcome; the service call itself succeeds.
-  template <typename Write>
-  bool save(const std::string& path, SaveFile::Response& res, Write write) {
-    if (path.empty()) {
-      res.success = false;
-      res.message = "no path given";
-    } else {
-      try {
-        res.message = write();
-        res.success = true;
-      } catch (const std::exception& e) {
-        res.success = false;
-        res.message = e.what();
-      }
-    }
-    if (res.success) {
-      ROS_INFO("lidar_odometry: %s", res.message.c_str());
-    } else {
-      ROS_WARN("lidar_odometry: saving %s failed: %s", path.c_str(), res.message.c_str());
-    }
-    return true;
   }
 
   void logStats() {

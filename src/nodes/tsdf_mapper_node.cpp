@@ -61,6 +61,7 @@
 #include "hull_modelling/mesh/refine.h"
 #include "hull_modelling/ros/mesh_conversions.h"
 #include "hull_modelling/ros/point_cloud_conversions.h"
+#include "hull_modelling/ros/save_file.h"
 #include "hull_modelling/tsdf/deskew.h"
 #include "hull_modelling/tsdf/esdf.h"
 #include "hull_modelling/tsdf/icp.h"
@@ -785,26 +786,10 @@ class TsdfMapperNode {
     return true;
   }
 
-  // Runs `action` for a SaveFile request and reports its outcome; the call succeeds.
-  template <typename Action>
-  bool respond(const std::string& path, SaveFile::Response& res, const char* what, Action action) {
-    if (path.empty()) {
-      res.success = false;
-      res.message = "no path given";
-    } else {
-      try {
-        res.message = action();
-        res.success = true;
-      } catch (const std::exception& e) {
-        res.success = false;
-        res.message = e.what();
-      }
-    }
-    if (res.success) {
-      ROS_INFO("tsdf_mapper: %s", res.message.c_str());
-    } else {
-      ROS_WARN("tsdf_mapper: %s %s failed: %s", what, path.c_str(), res.message.c_str());
-    }
+  // Answers a SaveFile request with `action` and publishes the status.
+  bool respond(const std::string& path, SaveFile::Response& res, const char* what,
+               const std::function<std::string()>& action) {
+    nodes::answerSaveFile("tsdf_mapper", what, path, res, action);
     publishStatus(true);
     return true;
   }

@@ -2,7 +2,7 @@
 
 #include <cmath>
 
-#include <nanoflann.hpp>
+#include "hull_modelling/common/kd_tree.h"
 
 namespace hull_modelling {
 namespace odometry {
@@ -92,19 +92,8 @@ void EdgeMap::clear() {
 
 namespace {
 
-struct PointsAdaptor {
-  const std::vector<Eigen::Vector3f>* points;
-  size_t kdtree_get_point_count() const { return points->size(); }
-  float kdtree_get_pt(size_t i, size_t dim) const { return (*points)[i][dim]; }
-  template <class Box>
-  bool kdtree_get_bbox(Box&) const {
-    return false;
-  }
-};
-
-using KdTree =
-    nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, PointsAdaptor>,
-                                        PointsAdaptor, 3, size_t>;
+using common::PointsAdaptor;
+using KdTree = common::PointsKdTree;
 
 }  // namespace
 

@@ -417,8 +417,12 @@ TEST_F(TsdfMapperNode, MeshesTheReplayedSurveyOnTheTrueStructure) {
   // The mesh_period update brings the markers; generate_mesh the whole mesh.
   const size_t meshes = mesh_->count();
   ASSERT_TRUE(call("generate_mesh"));
-  const auto whole = mesh_->waitForMoreThan(meshes);
-  ASSERT_TRUE(whole) << "no ~mesh after ~generate_mesh";
+  ASSERT_TRUE(mesh_->waitForMoreThan(meshes)) << "no ~mesh after ~generate_mesh";
+  // The service published the whole mesh before it returned, but a periodic
+  // update taken before the last sweep may have arrived first: let the topics
+  // settle (they deliver in order) and take the latest.
+  ros::WallDuration(0.5).sleep();
+  const auto whole = mesh_->waitForMoreThan(0);
   const std::map<int, visualization_msgs::Marker> markers = markers_->markers();
   ASSERT_GT(markers.size(), 10u);
   for (const auto& m : markers) {

@@ -51,19 +51,9 @@ double threadCpuMs() {
 int main(int argc, char** argv) {
   const double duration = argc > 1 ? std::atof(argv[1]) : 20.0;
   const float only_voxel = argc > 2 ? static_cast<float>(std::atof(argv[2])) : 0.0f;
-  sim::SurveyConfig config;
-  config.world = "hull";
-  config.scenario = "mav";
-  config.duration = duration;
-  config.mav_camera_rate = 0.0;
-  bench::SurveyRecorder rec;
-  sim::SurveySimulator simulator(config);
-  simulator.run(rec);
-  const tsdf::SensorPoseFunction hull_T_sensor =
-      tsdf::trajectoryPoseFunction(rec.truth, config.mav_T_lidar, 0.05);
-  std::printf("%zu sweeps of %ux%u over %.1f s\n", rec.sweeps.size(),
-              rec.sweeps.empty() ? 0u : rec.sweeps[0].height,
-              rec.sweeps.empty() ? 0u : rec.sweeps[0].width, duration);
+  const bench::RecordedHullSurvey survey(duration);
+  const bench::SurveyRecorder& rec = survey.rec;
+  const tsdf::SensorPoseFunction& hull_T_sensor = survey.hull_T_sensor;
 
   struct Case {
     float voxel;

@@ -99,11 +99,7 @@ int main(int argc, char** argv) {
     const std::string world = k.name;
     sim::SurveyConfig config;
     config.world = k.world;
-    if (!k.waves) {
-      config.motion.heave_amplitude = 0.0;
-      config.motion.roll_amplitude = 0.0;
-      config.motion.pitch_amplitude = 0.0;
-    }
+    if (!k.waves) config.motion.stopWaves();
     config.scenario = "mav";
     config.duration = duration;
     config.mav_camera_rate = 0.0;

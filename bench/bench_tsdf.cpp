@@ -218,21 +218,12 @@ void runOpen3d(const std::vector<common::PointCloud>& sweeps,
 
 int main(int argc, char** argv) {
   const double duration = argc > 1 ? std::atof(argv[1]) : 60.0;
-  sim::SurveyConfig config;
-  config.world = "hull";
-  config.scenario = "mav";
-  config.duration = duration;
-  config.mav_camera_rate = 0.0;
-  bench::SurveyRecorder rec;
-  sim::SurveySimulator simulator(config);
-  simulator.run(rec);
-  const tsdf::SensorPoseFunction hull_T_sensor =
-      tsdf::trajectoryPoseFunction(rec.truth, config.mav_T_lidar, 0.05);
+  const bench::RecordedHullSurvey survey(duration);
+  const bench::SurveyRecorder& rec = survey.rec;
+  const tsdf::SensorPoseFunction& hull_T_sensor = survey.hull_T_sensor;
+  const sim::SurveySimulator& simulator = survey.simulator;
   const std::vector<SeenPoint> seen =
       seenSurface(rec.sweeps, hull_T_sensor, simulator.world(), tsdf::IntegratorConfig());
-  std::printf("%zu sweeps of %ux%u over %.1f s\n", rec.sweeps.size(),
-              rec.sweeps.empty() ? 0u : rec.sweeps[0].height,
-              rec.sweeps.empty() ? 0u : rec.sweeps[0].width, duration);
 
   bool all_met = true;
   for (const auto& [voxel, target] : {std::pair<float, double>{0.15f, 20.0}, {0.10f, 30.0}}) {

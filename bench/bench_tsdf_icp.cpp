@@ -207,9 +207,7 @@ int main(int argc, char** argv) {
   config.duration = duration;
   config.mav_camera_rate = 0.0;
   // A calm harbour, as for the odometry targets: the tide lifts the ship, no waves.
-  config.motion.heave_amplitude = 0.0;
-  config.motion.roll_amplitude = 0.0;
-  config.motion.pitch_amplitude = 0.0;
+  config.motion.stopWaves();
   sim::SurveySimulator simulator(config);
   Sink sink(simulator, config.motion, config.mav_T_lidar);
   const common::Stopwatch watch;

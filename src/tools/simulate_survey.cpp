@@ -43,11 +43,7 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0, 586));
   app.add_flag("--quiet", quiet, "no progress output");
   CLI11_PARSE(app, argc, argv);
-  if (calm) {
-    config.motion.heave_amplitude = 0.0;
-    config.motion.roll_amplitude = 0.0;
-    config.motion.pitch_amplitude = 0.0;
-  }
+  if (calm) config.motion.stopWaves();
   config.tank.marker_id = config.hull.marker_id;
   try {
     std::vector<std::string> scenarios = {scenario};

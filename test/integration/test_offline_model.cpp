@@ -187,8 +187,8 @@ TEST(OfflineModelTsdf, FusesAlongGivenPosesIntoAMapWhoseSurfaceIsTheQuay) {
   c.lidar.columns = 512;
   c.mav_camera_rate = 0.0;
   c.motion = sim::VesselMotionConfig();
-  c.motion.tide_amplitude = c.motion.heave_amplitude = 0.0;
-  c.motion.roll_amplitude = c.motion.pitch_amplitude = 0.0;
+  c.motion.stopWaves();
+  c.motion.tide_amplitude = 0.0;
   conversions::SurveyWriteOptions o;
   o.cloud_spacing = 2.0;
   o.quiet = true;

@@ -116,6 +116,9 @@ struct VesselMotionConfig {
   double pitch_amplitude = 0.003;
   double pitch_period = 6.0;
   double phase = 0.0;  ///< s, shifts every oscillation
+
+  /// A calm harbour: the ship rises with the tide only (no heave, roll or pitch).
+  void stopWaves() { heave_amplitude = roll_amplitude = pitch_amplitude = 0.0; }
 };
 
 /// Pose of `hull` in `earth` at time t (s). A world without water never moves.

@@ -7,6 +7,7 @@
 #include "hull_modelling/sim/lidar.h"
 #include "hull_modelling/sim/ray_caster.h"
 #include "hull_modelling/sim/survey.h"
+#include "odometry_flight.h"
 
 using namespace hull_modelling;
 
@@ -85,33 +86,15 @@ TEST(LidarOdometry, ShortSimulatedFlightStaysWithinTheErrorBounds) {
   config.scenario = "mav";
   config.duration = 20.0;
   config.mav_camera_rate = 0.0;
-  config.motion.heave_amplitude = config.motion.roll_amplitude = 0.0;
-  config.motion.pitch_amplitude = 0.0;
+  config.motion.stopWaves();
   odometry::OdometryConfig oc = syncConfig();
   oc.base_T_sensor = config.mav_T_lidar;
   odometry::LidarOdometry odom(oc);
   sim::SurveySimulator simulator(config);
-  struct Sink : sim::SurveySink {
-    odometry::LidarOdometry* odom;
-    const sim::World* world;
-    const sim::VesselMotionConfig* motion;
-    common::Trajectory truth;
-    size_t tracked = 0;
-    void lidarSweep(const std::string&, const common::PointCloud& sweep) override {
-      tracked += odom->process(sweep).status == odometry::OdometryResult::Status::kTracking;
-    }
-    void odometry(const std::string&, double, const Eigen::Isometry3d&) override {}
-    void groundTruth(const std::string&, double stamp, const Eigen::Isometry3d& p) override {
-      truth.push_back(
-          common::StampedPose::fromTransform(stamp, sim::earthTHull(*world, *motion, stamp) * p));
-    }
-  } sink;
-  sink.odom = &odom;
-  sink.world = &simulator.world();
-  sink.motion = &config.motion;
+  test::OdometryFlight sink(&odom, simulator, config.motion);
   simulator.run(sink);
   EXPECT_GE(sink.tracked, 195u);
-  const common::TrajectoryError e = common::absoluteTrajectoryError(odom.trajectory(), sink.truth);
+  const common::TrajectoryError e = common::absoluteTrajectoryError(odom.trajectory(), sink.earth);
   EXPECT_EQ(e.matched, odom.trajectory().size());
   EXPECT_GT(e.path_length, 15.0);
   EXPECT_LT(e.rmse, 0.10);

@@ -6,6 +6,7 @@
 #include "hull_modelling/odometry/edge_map.h"
 #include "hull_modelling/odometry/lidar_odometry.h"
 #include "hull_modelling/sim/survey.h"
+#include "odometry_flight.h"
 
 using namespace hull_modelling;
 
@@ -77,25 +78,7 @@ TEST(LidarOdometry, ShortFlightInWavesIsNoWorseInTheHullFrameThanARigidEarthTrac
   oc.base_T_sensor = config.mav_T_lidar;
   odometry::LidarOdometry odom(oc);
   sim::SurveySimulator simulator(config);
-  struct Sink : sim::SurveySink {
-    odometry::LidarOdometry* odom;
-    const sim::World* world;
-    const sim::VesselMotionConfig* motion;
-    common::Trajectory hull, earth;
-    size_t tracked = 0;
-    void lidarSweep(const std::string&, const common::PointCloud& sweep) override {
-      tracked += odom->process(sweep).status == odometry::OdometryResult::Status::kTracking;
-    }
-    void odometry(const std::string&, double, const Eigen::Isometry3d&) override {}
-    void groundTruth(const std::string&, double stamp, const Eigen::Isometry3d& p) override {
-      hull.push_back(common::StampedPose::fromTransform(stamp, p));
-      earth.push_back(
-          common::StampedPose::fromTransform(stamp, sim::earthTHull(*world, *motion, stamp) * p));
-    }
-  } sink;
-  sink.odom = &odom;
-  sink.world = &simulator.world();
-  sink.motion = &config.motion;
+  test::OdometryFlight sink(&odom, simulator, config.motion);
   simulator.run(sink);
   EXPECT_GE(sink.tracked, 195u);
   const common::TrajectoryError in_earth =

@@ -6,6 +6,8 @@
 //            median time per 64x1024 sweep < 15 ms, 95th percentile < 30 ms (one core;
 //            the map update runs in its own thread, as in the node, and is not timed).
 // The error against the trajectory in `earth` (quays, ground) is reported beside it.
+// Usage: bench_odometry [SECONDS] [hull|tank|hull_waves]; with
+// HULL_MODELLING_BENCH_TRAJECTORIES=DIR the estimates and the truths are written there as TUM.
 
 #include <time.h>
 
@@ -86,6 +88,9 @@ class Sink : public sim::SurveySink {
 
 int main(int argc, char** argv) {
   const double duration = argc > 1 ? std::atof(argv[1]) : 60.0;
+  // Optional: only the named case; trajectories written as TUM into a folder.
+  const std::string only = argc > 2 ? argv[2] : "";
+  const char* dump_dir = std::getenv("HULL_MODELLING_BENCH_TRAJECTORIES");
   bool all_met = true;
   // Three surveys: the hull in a calm harbour (only the tide lifts the ship), the
   // tank (on land: `hull` is `earth`), and the hull with the simulator's default
@@ -96,6 +101,7 @@ int main(int argc, char** argv) {
   };
   for (const Case& k : {Case{"hull", "hull", false}, Case{"tank", "tank", false},
                         Case{"hull_waves", "hull", true}}) {
+    if (!only.empty() && only != k.name) continue;
     const std::string world = k.name;
     sim::SurveyConfig config;
     config.world = k.world;
@@ -136,6 +142,12 @@ int main(int argc, char** argv) {
       std::remove(truth_path.c_str());
     } else if (!k.waves) {
       std::printf("KISS-ICP skipped (HULL_MODELLING_KISS_PYTHON not set; scripts/bench sets it)\n");
+    }
+    if (dump_dir) {
+      const std::string d = std::string(dump_dir) + "/" + k.name + ".";
+      common::writeTum(d + "truth_hull.tum", sink.truth);
+      common::writeTum(d + "truth_earth.tum", sink.earth_truth);
+      for (Variant& v : variants) common::writeTum(d + v.name + ".tum", v.odom->trajectory());
     }
     for (Variant& v : variants) {
       // The model is built in `hull`, which moves with the ship: the error that

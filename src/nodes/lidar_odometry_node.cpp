@@ -11,9 +11,9 @@
 
 #include <algorithm>
 #include <atomic>
-#include <condition_variable>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -34,6 +34,7 @@
 #include "hull_modelling/common/ply_io.h"
 #include "hull_modelling/common/timing.h"
 #include "hull_modelling/common/trajectory.h"
+#include "hull_modelling/common/work_slot.h"
 #include "hull_modelling/odometry/lidar_odometry.h"
 #include "hull_modelling/ros/point_cloud_conversions.h"
 #include "hull_modelling/ros/save_file.h"
@@ -197,39 +198,17 @@ class LidarOdometryNode {
   }
 
   ~LidarOdometryNode() {
-    {
-      std::lock_guard<std::mutex> lock(queue_mutex_);
-      stop_ = true;
-    }
-    queue_cv_.notify_all();
+    slot_.close();
     if (worker_.joinable()) worker_.join();
   }
 
  private:
   // Hands the sweep to the worker unless it is busy with the previous one.
-  void pointsCallback(const sensor_msgs::PointCloud2::ConstPtr& msg) {
-    {
-      std::lock_guard<std::mutex> lock(queue_mutex_);
-      if (busy_) {
-        ++dropped_;
-        return;
-      }
-      busy_ = true;
-      pending_ = msg;
-    }
-    queue_cv_.notify_one();
-  }
+  void pointsCallback(const sensor_msgs::PointCloud2::ConstPtr& msg) { slot_.put(msg); }
 
   void workLoop() {
-    while (true) {
-      sensor_msgs::PointCloud2::ConstPtr msg;
-      {
-        std::unique_lock<std::mutex> lock(queue_mutex_);
-        queue_cv_.wait(lock, [this] { return stop_ || pending_; });
-        if (stop_) return;
-        msg = std::move(pending_);
-        pending_.reset();
-      }
+    while (const std::optional<sensor_msgs::PointCloud2::ConstPtr> taken = slot_.take()) {
+      const sensor_msgs::PointCloud2::ConstPtr& msg = *taken;
       try {
         processSweep(*msg);
       } catch (const std::exception& e) {
@@ -242,10 +221,7 @@ class LidarOdometryNode {
   }
 
   // The next sweep may come: processing is done (publishing does not count).
-  void markIdle() {
-    std::lock_guard<std::mutex> lock(queue_mutex_);
-    if (!pending_) busy_ = false;  // a sweep already handed over keeps the worker busy
-  }
+  void markIdle() { slot_.done(); }
 
   // The extrinsic base_frame <- frame, cached once found (it is static).
   bool extrinsic(const std::string& frame, Eigen::Isometry3d* base_T_sensor) {
@@ -434,11 +410,7 @@ class LidarOdometryNode {
       times.swap(times_);
     }
     const double median = common::percentile(times, 0.5);
-    size_t dropped;
-    {
-      std::lock_guard<std::mutex> lock(queue_mutex_);
-      dropped = dropped_;
-    }
+    const size_t dropped = slot_.dropped();
     ROS_INFO(
         "lidar_odometry: %zu sweeps processed, %zu dropped (busy), %zu skipped; median "
         "%.1f ms over the last %zu",
@@ -456,12 +428,10 @@ class LidarOdometryNode {
   ros::ServiceServer save_trajectory_srv_, save_map_srv_;
   ros::WallTimer stats_timer_;
 
-  std::mutex queue_mutex_;  // guards pending_, busy_, stop_ and dropped_
-  std::condition_variable queue_cv_;
-  sensor_msgs::PointCloud2::ConstPtr pending_;
-  bool busy_ = false;
-  bool stop_ = false;
-  size_t dropped_ = 0;
+  /// The sweep handed to the worker; busy until markIdle(), it counts the sweeps
+  /// dropped meanwhile.
+  common::WorkSlot<sensor_msgs::PointCloud2::ConstPtr> slot_{
+      common::WorkSlot<sensor_msgs::PointCloud2::ConstPtr>::Policy::kDropWhileBusy};
   std::thread worker_;
 
   std::mutex core_mutex_;  // guards odometry_ between the worker and the services

@@ -18,8 +18,20 @@ int floorDiv(int a, int b) {
 Block::Block(const Index3& index, int voxels_per_side, float voxel_size)
     : index_(index),
       voxels_per_side_(voxels_per_side),
+      voxel_size_(voxel_size),
       origin_(index.cast<float>() * (voxel_size * voxels_per_side)),
-      voxels_(static_cast<size_t>(voxels_per_side) * voxels_per_side * voxels_per_side) {}
+      voxels_(std::make_shared<std::vector<TsdfVoxel>>(static_cast<size_t>(voxels_per_side) *
+                                                       voxels_per_side * voxels_per_side)) {}
+
+void Block::unshare() { voxels_ = std::make_shared<std::vector<TsdfVoxel>>(*voxels_); }
+
+void Block::shareVoxelsOf(const Block& other) {
+  if (other.voxels_per_side_ != voxels_per_side_ || other.voxel_size_ != voxel_size_) {
+    throw std::invalid_argument(
+        "TSDF block: cannot share the voxels of a block with another voxel size or block size");
+  }
+  voxels_ = other.voxels_;
+}
 
 TsdfLayer::TsdfLayer(float voxel_size, int voxels_per_side)
     : voxel_size_(voxel_size), voxels_per_side_(voxels_per_side) {
@@ -65,6 +77,29 @@ Block& TsdfLayer::allocateBlock(const Index3& b) {
   return *slot;
 }
 
+Block& TsdfLayer::shareBlock(const Block& source) {
+  if (source.voxelsPerSide() != voxels_per_side_ || source.voxelSize() != voxel_size_) {
+    throw std::invalid_argument(
+        "TSDF layer: cannot share a block of a layer with another voxel size or block size");
+  }
+  std::unique_ptr<Block>& slot = blocks_[source.index()];
+  if (slot) {
+    slot->shareVoxelsOf(source);
+  } else {
+    slot = std::make_unique<Block>(source);
+    slot->clearUpdated();
+  }
+  return *slot;
+}
+
+TsdfLayer TsdfLayer::clone() const {
+  TsdfLayer copy(voxel_size_, voxels_per_side_);
+  copy.blocks_.reserve(blocks_.size());
+  for (const auto& kv : blocks_)
+    copy.blocks_.emplace(kv.first, std::make_unique<Block>(*kv.second));
+  return copy;
+}
+
 TsdfVoxel* TsdfLayer::voxel(const Index3& g, bool allocate) {
   const Index3 b = blockIndexOfGlobal(g);
   Block* blk = allocate ? &allocateBlock(b) : block(b);
@@ -75,6 +110,12 @@ const TsdfVoxel* TsdfLayer::voxel(const Index3& g) const {
   const Index3 b = blockIndexOfGlobal(g);
   const Block* blk = block(b);
   return blk ? &blk->voxel(g - b * voxels_per_side_) : nullptr;
+}
+
+size_t TsdfLayer::sharedBlockCount() const {
+  size_t n = 0;
+  for (const auto& kv : blocks_) n += kv.second->sharesVoxels() ? 1 : 0;
+  return n;
 }
 
 size_t TsdfLayer::memoryBytes() const {

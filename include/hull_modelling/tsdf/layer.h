@@ -6,7 +6,17 @@
 // Indices: a voxel's global index g is floor(p / voxel_size) per axis; its block
 // is floor(g / voxels_per_side) and its local index g - block * voxels_per_side.
 // Voxel g covers [g, g + 1) * voxel_size; its centre is (g + 0.5) * voxel_size.
+//
+// Copy-on-write: the voxels of a block may be shared with blocks of other layers
+// (TsdfLayer::clone, TsdfLayer::shareBlock), so a snapshot of the map for another
+// thread costs only the blocks changed while it is in use. Every non-const access
+// to the voxels of a shared block copies them first; const access never copies.
+// A block may be read in one thread while another thread writes to (and so
+// copies) a block it shares its voxels with. Sharing a block (clone, shareBlock,
+// copying a Block) must not run at the same time as a write to it; a reference
+// from a non-const accessor is valid until the block is shared again.
 
+#include <atomic>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -62,9 +72,13 @@ class UpdateFlags {
 class Block {
  public:
   Block(const Index3& index, int voxels_per_side, float voxel_size);
+  /// A copy shares the voxels until either block changes one (copy-on-write).
+  Block(const Block&) = default;
+  Block& operator=(const Block&) = default;
 
   const Index3& index() const { return index_; }
   int voxelsPerSide() const { return voxels_per_side_; }
+  float voxelSize() const { return voxel_size_; }
   /// The corner of the block with the smallest coordinates, m.
   Eigen::Vector3f origin() const { return origin_; }
 
@@ -72,10 +86,23 @@ class Block {
     return (static_cast<size_t>(local.z()) * voxels_per_side_ + local.y()) * voxels_per_side_ +
            local.x();
   }
-  TsdfVoxel& voxel(const Index3& local) { return voxels_[linear(local)]; }
-  const TsdfVoxel& voxel(const Index3& local) const { return voxels_[linear(local)]; }
-  std::vector<TsdfVoxel>& voxels() { return voxels_; }
-  const std::vector<TsdfVoxel>& voxels() const { return voxels_; }
+  /// For writing: copies the voxels first when they are shared.
+  TsdfVoxel& voxel(const Index3& local) { return voxels()[linear(local)]; }
+  const TsdfVoxel& voxel(const Index3& local) const { return (*voxels_)[linear(local)]; }
+  /// For writing: copies the voxels first when they are shared.
+  std::vector<TsdfVoxel>& voxels() {
+    if (voxels_.use_count() != 1) unshare();
+    // Pairs with the release of the last other owner, whose reads then come first.
+    std::atomic_thread_fence(std::memory_order_acquire);
+    return *voxels_;
+  }
+  const std::vector<TsdfVoxel>& voxels() const { return *voxels_; }
+
+  /// True when the voxels are shared with another block.
+  bool sharesVoxels() const { return voxels_.use_count() > 1; }
+  /// Takes the voxels of `other` (same geometry), shared until either block
+  /// changes one; the flags are not changed.
+  void shareVoxelsOf(const Block& other);
 
   /// Whoever changes a voxel of the block calls markUpdated(); each consumer reads
   /// and clears its own flag.
@@ -88,10 +115,13 @@ class Block {
   UpdateFlags updated;
 
  private:
+  void unshare();
+
   Index3 index_;
   int voxels_per_side_;
+  float voxel_size_;
   Eigen::Vector3f origin_;
-  std::vector<TsdfVoxel> voxels_;
+  std::shared_ptr<std::vector<TsdfVoxel>> voxels_;  ///< never null
 };
 
 class TsdfLayer {
@@ -111,6 +141,14 @@ class TsdfLayer {
   Block* block(const Index3& block_index);
   const Block* block(const Index3& block_index) const;
   Block& allocateBlock(const Index3& block_index);
+  /// The block at source's index takes the voxels of `source` (a block of a layer
+  /// with the same geometry), shared until either changes one; a new block starts
+  /// with no flag set, an existing one keeps its flags. Throws
+  /// std::invalid_argument when the geometry differs.
+  Block& shareBlock(const Block& source);
+  /// A copy of the layer that shares every block's voxels (copy-on-write), with
+  /// the same flags.
+  TsdfLayer clone() const;
 
   /// The voxel with that global index, or nullptr when its block is not allocated
   /// (unless `allocate`).
@@ -118,6 +156,9 @@ class TsdfLayer {
   const TsdfVoxel* voxel(const Index3& global) const;
 
   size_t blockCount() const { return blocks_.size(); }
+  /// Blocks whose voxels are shared with another layer (or another block).
+  size_t sharedBlockCount() const;
+  /// Bytes of the blocks, each counted in full even when its voxels are shared.
   size_t memoryBytes() const;
   std::vector<Index3> blockIndices() const;
   /// Indices of the blocks with the flag of any of `consumers` set.

@@ -145,7 +145,8 @@ hull_modelling_add_test(test_common
     test/unit/common/test_point_fields.cpp
     test/unit/common/test_progress_timing.cpp
     test/unit/common/test_trajectory.cpp
-  LIBS hull_modelling_common)
+    test/unit/common/test_work_slot.cpp
+  LIBS hull_modelling_common Threads::Threads)
 
 hull_modelling_add_benchmark(common SOURCES bench/bench_common.cpp LIBS hull_modelling_common)
 hull_modelling_add_executable(evaluate_trajectory
@@ -317,7 +318,7 @@ if(TARGET test_tsdf)
 endif()
 hull_modelling_add_benchmark(tsdf_icp
   SOURCES bench/bench_tsdf_icp.cpp
-  LIBS hull_modelling_tsdf hull_modelling_odometry hull_modelling_sim)
+  LIBS hull_modelling_tsdf hull_modelling_odometry hull_modelling_sim hull_modelling_mesh)
 hull_modelling_add_benchmark(tsdf
   SOURCES bench/bench_tsdf.cpp
   LIBS hull_modelling_tsdf hull_modelling_sim hull_modelling_mesh)

@@ -22,9 +22,11 @@
 // arrives while another is waiting replaces it, and the one replaced is counted
 // as dropped. Sweeps without tf within tf_timeout and malformed sweeps are
 // skipped, counted and reported with a throttled warning. The mesh and the ESDF
-// are made in a second thread from a copy of the TSDF (the blocks changed since
-// the last copy are copied), so integration waits only for that copy; the copy
-// doubles the memory of the map.
+// are made in a second thread from a snapshot of the TSDF whose blocks share
+// their voxels with the map (copy-on-write, tsdf::TsdfLayer::shareBlock): taking
+// it costs integration a pointer copy per block, and only the blocks integration
+// writes while the mesh or the ESDF is being made are held twice. Between these
+// updates the snapshot holds no voxels.
 
 #include <algorithm>
 #include <atomic>
@@ -58,6 +60,7 @@
 #include "hull_modelling/common/ply_io.h"
 #include "hull_modelling/common/timing.h"
 #include "hull_modelling/common/trajectory.h"
+#include "hull_modelling/common/work_slot.h"
 #include "hull_modelling/mesh/refine.h"
 #include "hull_modelling/ros/mesh_conversions.h"
 #include "hull_modelling/ros/point_cloud_conversions.h"
@@ -77,8 +80,8 @@ namespace {
 struct NodeConfig {
   float voxel_size = 0.15f;  ///< m
   int voxels_per_side = 16;
-  tsdf::IntegratorConfig integrator;
-  tsdf::MesherConfig mesher;
+  tsdf::IntegratorConfig integrator = tsdf::IntegratorConfig::forLidar();
+  tsdf::MesherConfig mesher = tsdf::MesherConfig::forLidar();
   tsdf::TsdfIcpConfig icp;
   tsdf::EsdfConfig esdf;
   /// The map's frame: `hull` (marker-anchored, moves with the vessel) so that
@@ -147,17 +150,22 @@ NodeConfig readConfig(const ros::NodeHandle& nh) {
 
   tsdf::IntegratorConfig& i = c.integrator;
   nh.param("truncation_voxels", i.truncation_voxels, i.truncation_voxels);
+  nh.param("behind_truncation_voxels", i.behind_truncation_voxels, i.behind_truncation_voxels);
   nh.param("max_range", i.max_range, i.max_range);
   nh.param("robot_radius", i.robot_radius, i.robot_radius);
   nh.param("height_threshold", i.height_threshold, i.height_threshold);
   nh.param("max_weight", i.max_weight, i.max_weight);
   nh.param("weight_min_range", i.weight_min_range, i.weight_min_range);
   nh.param("weight_drop_off", i.weight_drop_off, i.weight_drop_off);
+  nh.param("normal_distance", i.normal_distance, i.normal_distance);
+  nh.param("normal_max_range_jump", i.normal_max_range_jump, i.normal_max_range_jump);
+  nh.param("normal_min_cos_incidence", i.normal_min_cos_incidence, i.normal_min_cos_incidence);
   nh.param("carve_free_space", i.carve_free_space, i.carve_free_space);
   nh.param("integrator_threads", i.threads, i.threads);
 
   tsdf::MesherConfig& m = c.mesher;
   nh.param("mesh_min_weight", m.min_weight, m.min_weight);
+  nh.param("mesh_max_crossing_jump_voxels", m.max_crossing_jump_voxels, m.max_crossing_jump_voxels);
   nh.param("colour_mode", c.colour_mode, c.colour_mode);
   nh.param("intensity_min", m.intensity_min, m.intensity_min);
   nh.param("intensity_max", m.intensity_max, m.intensity_max);
@@ -248,6 +256,7 @@ std::string checkConfig(NodeConfig* c) {
     // The core's own checks (truncation, ranges, weights, threads, ...).
     tsdf::TsdfLayer layer(c->voxel_size, c->voxels_per_side);
     tsdf::TsdfIntegrator integrator(&layer, c->integrator);
+    tsdf::MeshIntegrator mesher(&layer, c->mesher);
     tsdf::TsdfIcp icp(layer, c->icp);
     tsdf::EsdfLayer esdf_layer(layer);
     tsdf::EsdfIntegrator esdf(&layer, &esdf_layer, c->esdf);
@@ -266,6 +275,7 @@ class TsdfMapperNode {
         layer_(std::make_unique<tsdf::TsdfLayer>(config_.voxel_size, config_.voxels_per_side)),
         mirror_(std::make_unique<tsdf::TsdfLayer>(config_.voxel_size, config_.voxels_per_side)),
         mesher_(std::make_unique<tsdf::MeshIntegrator>(mirror_.get(), config_.mesher)) {
+    resetMirrorLocked(*layer_);
     if (config_.icp.enabled) icp_ = std::make_unique<tsdf::TsdfIcp>(*layer_, config_.icp);
     if (config_.esdf_enabled) makeEsdf();
     tf_buffer_ = std::make_unique<tf2_ros::Buffer>();
@@ -282,7 +292,7 @@ class TsdfMapperNode {
         "mesh", 1,
         [this](const ros::SingleSubscriberPublisher& p) {
           std::lock_guard<std::mutex> lock(output_mutex_);
-          p.publish(conversions::toShapeMsg(mesher_->combinedMesh()));
+          p.publish(wholeMeshLocked());
         },
         ros::SubscriberStatusCallback(), ros::VoidConstPtr(), true);
     if (config_.icp.enabled) {
@@ -316,12 +326,12 @@ class TsdfMapperNode {
   }
 
   ~TsdfMapperNode() {
+    slot_.close();
     {
-      std::lock_guard<std::mutex> lock(queue_mutex_);
+      std::lock_guard<std::mutex> lock(stop_mutex_);
       stop_ = true;
     }
-    queue_cv_.notify_all();
-    output_cv_.notify_all();
+    stop_cv_.notify_all();
     if (worker_.joinable()) worker_.join();
     if (output_thread_.joinable()) output_thread_.join();
   }
@@ -330,24 +340,12 @@ class TsdfMapperNode {
   // Hands the sweep to the worker; a sweep still waiting there is dropped.
   void pointsCallback(const sensor_msgs::PointCloud2::ConstPtr& msg) {
     ++received_;
-    {
-      std::lock_guard<std::mutex> lock(queue_mutex_);
-      if (pending_) ++dropped_busy_;
-      pending_ = msg;
-    }
-    queue_cv_.notify_one();
+    slot_.put(msg);
   }
 
   void workLoop() {
-    while (true) {
-      sensor_msgs::PointCloud2::ConstPtr msg;
-      {
-        std::unique_lock<std::mutex> lock(queue_mutex_);
-        queue_cv_.wait(lock, [this] { return stop_ || pending_ != nullptr; });
-        if (stop_) return;
-        msg = std::move(pending_);
-        pending_.reset();
-      }
+    while (const std::optional<sensor_msgs::PointCloud2::ConstPtr> taken = slot_.take()) {
+      const sensor_msgs::PointCloud2::ConstPtr& msg = *taken;
       try {
         processSweep(*msg);
       } catch (const std::exception& e) {
@@ -367,15 +365,15 @@ class TsdfMapperNode {
     Clock::time_point next_mesh = Clock::now(), next_esdf = Clock::now();
     while (true) {
       {
-        std::unique_lock<std::mutex> lock(queue_mutex_);
+        std::unique_lock<std::mutex> lock(stop_mutex_);
         const auto stopping = [this] { return stop_; };
         if (mesh_timed || esdf_timed) {
           const Clock::time_point due = !esdf_timed   ? next_mesh
                                         : !mesh_timed ? next_esdf
                                                       : std::min(next_mesh, next_esdf);
-          output_cv_.wait_until(lock, due, stopping);
+          stop_cv_.wait_until(lock, due, stopping);
         } else {
-          output_cv_.wait(lock, stopping);
+          stop_cv_.wait(lock, stopping);
         }
         if (stop_) return;
       }
@@ -395,25 +393,56 @@ class TsdfMapperNode {
     }
   }
 
-  // Copies the blocks of layer_ changed since the last copy into mirror_ (flagged
-  // there for the mesher and the ESDF); both core_mutex_ and output_mutex_ held.
-  void syncMirrorLocked() {
+  // Makes mirror_ a snapshot of layer_: every block shares the voxels of
+  // layer_'s (until the integrator writes to it, which copies it), and the
+  // blocks changed since the last snapshot are flagged for the mesher and the
+  // ESDF. Both core_mutex_ and output_mutex_ held.
+  void takeSnapshotLocked() {
     const std::vector<tsdf::Index3> changed = layer_->updatedBlocks();
-    for (const tsdf::Index3& b : changed) {
-      tsdf::Block& copy = mirror_->allocateBlock(b);
-      copy.voxels() = layer_->block(b)->voxels();
-      copy.markUpdated();
-    }
+    for (const tsdf::Index3& b : layer_->blockIndices()) mirror_->shareBlock(*layer_->block(b));
+    for (const tsdf::Index3& b : changed) mirror_->block(b)->markUpdated();
     layer_->clearUpdated();
     blocks_ = layer_->blockCount();
   }
 
-  // Takes core_mutex_ just for the copy; returns holding output_mutex_.
-  std::unique_lock<std::mutex> lockSyncedOutput() {
+  // Lets go of layer_'s voxels (the blocks of mirror_ keep their flags and
+  // share one empty block), so that integration copies nothing until the next
+  // snapshot; output_mutex_ held.
+  void releaseSnapshotLocked() {
+    // Blocks the integrator wrote (and copied) while the snapshot was held.
+    peak_held_twice_ =
+        std::max(peak_held_twice_.load(), mirror_->blockCount() - mirror_->sharedBlockCount());
+    for (const tsdf::Index3& b : mirror_->blockIndices()) {
+      mirror_->block(b)->shareVoxelsOf(*empty_block_);
+    }
+  }
+
+  // output_mutex_ held while it lives, and mirror_ a snapshot of layer_ until
+  // release().
+  struct SnapshotLock {
+    TsdfMapperNode* node;
+    std::unique_lock<std::mutex> output;
+    bool held = true;
+    void release() {
+      if (held) node->releaseSnapshotLocked();
+      held = false;
+    }
+    ~SnapshotLock() { release(); }
+  };
+
+  // Takes core_mutex_ just for the snapshot; output_mutex_ stays held.
+  SnapshotLock lockSnapshot() {
     std::unique_lock<std::mutex> core(core_mutex_);
     std::unique_lock<std::mutex> output(output_mutex_);
-    syncMirrorLocked();
-    return output;
+    takeSnapshotLocked();
+    return SnapshotLock{this, std::move(output)};
+  }
+
+  // An empty mirror_ for `geometry`; output_mutex_ held or no other thread yet.
+  void resetMirrorLocked(const tsdf::TsdfLayer& geometry) {
+    *mirror_ = tsdf::TsdfLayer(geometry.voxelSize(), geometry.voxelsPerSide());
+    empty_block_ = std::make_unique<tsdf::Block>(tsdf::Index3::Zero(), geometry.voxelsPerSide(),
+                                                 geometry.voxelSize());
   }
 
   using Clock = std::chrono::steady_clock;
@@ -594,8 +623,9 @@ class TsdfMapperNode {
     const common::Stopwatch watch;
     sensor_msgs::PointCloud2 msg;
     {
-      const std::unique_lock<std::mutex> lock = lockSyncedOutput();
+      SnapshotLock snapshot = lockSnapshot();
       esdf_->updateFromTsdf(!full);
+      snapshot.release();  // the slice reads the ESDF only
       common::PointCloud slice = esdf_layer_->slice(2, config_.esdf_slice_height);
       slice.frame_id = config_.world_frame;
       esdf_blocks_ = esdf_layer_->blockCount();
@@ -650,6 +680,12 @@ class TsdfMapperNode {
     return m;
   }
 
+  // The whole mesh for ~mesh (counted); the caller holds output_mutex_.
+  shape_msgs::Mesh wholeMeshLocked() {
+    ++whole_meshes_;
+    return conversions::toShapeMsg(mesher_->combinedMesh());
+  }
+
   // Every block, after a DELETEALL; the caller holds output_mutex_.
   visualization_msgs::MarkerArray allMarkersLocked(const ros::Time& stamp) {
     visualization_msgs::MarkerArray a;
@@ -667,9 +703,10 @@ class TsdfMapperNode {
     const bool send_mesh = full || mesh_pub_.getNumSubscribers() > 0;
     {
       // Published while output_mutex_ is held, so that the updates go out in order.
-      const std::unique_lock<std::mutex> lock = lockSyncedOutput();
+      SnapshotLock snapshot = lockSnapshot();
       const ros::Time stamp = ros::Time::now();
       mesher_->update(!full);
+      snapshot.release();  // the messages read the mesh only
       if (full) {
         markers = allMarkersLocked(stamp);
       } else {
@@ -679,9 +716,7 @@ class TsdfMapperNode {
           markers.markers.push_back(blockMarker(b, stamp));
         }
       }
-      if (send_mesh && (full || !markers.markers.empty())) {
-        mesh = conversions::toShapeMsg(mesher_->combinedMesh());
-      }
+      if (send_mesh && (full || !markers.markers.empty())) mesh = wholeMeshLocked();
       triangles_ = mesher_->triangleCount();
       if (!markers.markers.empty()) markers_pub_.publish(markers);
       if (send_mesh && (full || !markers.markers.empty())) mesh_pub_.publish(mesh);
@@ -747,8 +782,8 @@ class TsdfMapperNode {
                  " voxels per side replace the parameters)";
           integrator_.reset();  // its truncation follows the voxel size
         }
-        // Every loaded block is flagged: the next copy takes them all.
-        *mirror_ = tsdf::TsdfLayer(loaded.voxelSize(), loaded.voxelsPerSide());
+        // Every loaded block is flagged: the next snapshot flags them all.
+        resetMirrorLocked(loaded);
         *layer_ = std::move(loaded);
         mesher_->clear();
         if (esdf_ && geometry) makeEsdf();
@@ -803,10 +838,7 @@ class TsdfMapperNode {
     return kv;
   }
 
-  size_t droppedBusy() {
-    std::lock_guard<std::mutex> lock(queue_mutex_);
-    return dropped_busy_;
-  }
+  size_t droppedBusy() const { return slot_.dropped(); }
 
   // Publishes the counters on /diagnostics, at most every status_period unless `now`.
   void publishStatus(bool now) {
@@ -838,6 +870,7 @@ class TsdfMapperNode {
     add("points_integrated", points_integrated_);
     add("blocks", blocks_);
     add("triangles", triangles_);
+    add("whole_meshes", whole_meshes_);
     add("esdf_blocks", esdf_blocks_);
     add("icp_accepted", icp_accepted_);
     add("icp_rejected", icp_rejected_);
@@ -863,11 +896,12 @@ class TsdfMapperNode {
     }
     ROS_INFO(
         "tsdf_mapper: %zu sweeps integrated, %zu below the height threshold, %zu dropped "
-        "(busy), %zu dropped (no tf), %zu malformed; %zu blocks, %zu triangles; median "
+        "(busy), %zu dropped (no tf), %zu malformed; %zu blocks (at most %zu held twice), %zu "
+        "triangles; median "
         "%.1f ms per sweep over the last %zu, %.1f ms per mesh update (%zu), %.1f ms per ESDF "
         "update (%zu)%s",
         integrated_.load(), below_height_.load(), droppedBusy(), dropped_no_tf_.load(),
-        skipped_malformed_.load(), blocks_.load(), triangles_.load(),
+        skipped_malformed_.load(), blocks_.load(), peak_held_twice_.load(), triangles_.load(),
         1e3 * common::percentile(times, 0.5), times.size(),
         1e3 * common::percentile(mesh_times, 0.5), mesh_times.size(),
         1e3 * common::percentile(esdf_times, 0.5), esdf_times.size(), icp.c_str());
@@ -885,12 +919,12 @@ class TsdfMapperNode {
   ros::WallTimer stats_timer_;
   std_msgs::ColorRGBA colour_;
 
-  std::mutex queue_mutex_;             // guards pending_, stop_, dropped_busy_
-  std::condition_variable queue_cv_;   // wakes the worker
-  std::condition_variable output_cv_;  // wakes the output thread (to stop)
-  sensor_msgs::PointCloud2::ConstPtr pending_;
+  /// The sweep waiting for the worker; it counts the sweeps dropped (busy).
+  common::WorkSlot<sensor_msgs::PointCloud2::ConstPtr> slot_{
+      common::WorkSlot<sensor_msgs::PointCloud2::ConstPtr>::Policy::kReplaceWaiting};
+  std::mutex stop_mutex_;            // guards stop_
+  std::condition_variable stop_cv_;  // wakes the output thread (to stop)
   bool stop_ = false;
-  size_t dropped_busy_ = 0;
   std::thread worker_;
   std::thread output_thread_;
 
@@ -904,7 +938,10 @@ class TsdfMapperNode {
   /// Guards the outputs: mirror_, mesher_, the ESDF and block_ids_; mesh and
   /// ESDF messages are published while it is held, so they go out in order.
   std::mutex output_mutex_;
-  std::unique_ptr<tsdf::TsdfLayer> mirror_;  ///< layer_ as of the last copy
+  /// What the mesher and the ESDF read: a snapshot of layer_ during their
+  /// updates (lockSnapshot), its blocks holding their flags.
+  std::unique_ptr<tsdf::TsdfLayer> mirror_;
+  std::unique_ptr<tsdf::Block> empty_block_;  ///< what mirror_'s blocks share between updates
   std::unique_ptr<tsdf::MeshIntegrator> mesher_;
   std::unique_ptr<tsdf::EsdfLayer> esdf_layer_;
   std::unique_ptr<tsdf::EsdfIntegrator> esdf_;  // null when disabled
@@ -920,6 +957,8 @@ class TsdfMapperNode {
   std::atomic<size_t> received_{0}, handled_{0}, integrated_{0}, below_height_{0};
   std::atomic<size_t> dropped_no_tf_{0}, skipped_malformed_{0}, failed_{0}, time_jumps_{0};
   std::atomic<size_t> points_integrated_{0}, blocks_{0}, triangles_{0}, esdf_blocks_{0};
+  std::atomic<size_t> whole_meshes_{0};     ///< shape_msgs/Mesh built for ~mesh
+  std::atomic<size_t> peak_held_twice_{0};  ///< most blocks copied while a snapshot was held
   std::atomic<size_t> icp_accepted_{0}, icp_rejected_{0};
   std::mutex stats_mutex_;
   /// Integration (with ICP), mesh and ESDF update times since the last statistics line.

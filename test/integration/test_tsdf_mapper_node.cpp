@@ -10,6 +10,7 @@
 #include <chrono>
 #include <condition_variable>
 #include <cstdio>
+#include <functional>
 #include <map>
 #include <mutex>
 #include <optional>
@@ -66,6 +67,7 @@ class StatusCollector {
             for (const diagnostic_msgs::KeyValue& kv : s.values) c[kv.key] = std::stoul(kv.value);
             std::lock_guard<std::mutex> lock(mutex_);
             latest_ = c;
+            ++count_;
             cv_.notify_all();
           }
         });
@@ -73,6 +75,17 @@ class StatusCollector {
   bool connected() const { return sub_.getNumPublishers() > 0; }
   Counters latest() {
     std::lock_guard<std::mutex> lock(mutex_);
+    return latest_;
+  }
+  /// Status messages received so far.
+  size_t count() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return count_;
+  }
+  /// Waits for more than `count` messages; the counters then (or the last).
+  Counters waitForMoreThan(size_t count, double seconds = 10.0) {
+    std::unique_lock<std::mutex> lock(mutex_);
+    cv_.wait_for(lock, std::chrono::duration<double>(seconds), [&] { return count_ > count; });
     return latest_;
   }
   /// Waits until counter `key` reaches `value`; returns the counters then (or the last).
@@ -93,9 +106,11 @@ class StatusCollector {
   std::mutex mutex_;
   std::condition_variable cv_;
   Counters latest_;
+  size_t count_ = 0;
 };
 
-/// The markers rviz would show: MarkerArrays applied in order (ADD, DELETE, DELETEALL).
+/// The markers rviz would show: MarkerArrays applied in order as rviz's marker
+/// display does (ADD by ns and id, DELETE by ns and id, DELETEALL: every marker).
 class MarkerState {
  public:
   explicit MarkerState(ros::NodeHandle& nh) {
@@ -106,9 +121,13 @@ class MarkerState {
             if (m.action == visualization_msgs::Marker::DELETEALL) {
               markers_.clear();
               ++delete_alls_;
+              last_delete_all_ = m;
             } else if (m.action == visualization_msgs::Marker::DELETE) {
+              if (m.ns != kNs) ++foreign_;
               markers_.erase(m.id);
+              deleted_.push_back(m.id);
             } else {
+              if (m.ns != kNs) ++foreign_;
               markers_[m.id] = m;
             }
           }
@@ -116,6 +135,7 @@ class MarkerState {
           cv_.notify_all();
         });
   }
+  static constexpr const char* kNs = "tsdf_mesh";
   bool connected() const { return sub_.getNumPublishers() > 0; }
   std::map<int, visualization_msgs::Marker> markers() {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -128,6 +148,28 @@ class MarkerState {
   size_t deleteAlls() {
     std::lock_guard<std::mutex> lock(mutex_);
     return delete_alls_;
+  }
+  visualization_msgs::Marker lastDeleteAll() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return last_delete_all_;
+  }
+  /// Ids of the DELETE markers, in order of arrival.
+  std::vector<int> deleted() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return deleted_;
+  }
+  /// ADD or DELETE markers in another namespace than kNs (the state would not
+  /// match rviz's, which keys by namespace too).
+  size_t foreign() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return foreign_;
+  }
+  /// Waits until `pred(markers)`; false on timeout.
+  template <typename Pred>
+  bool waitUntil(Pred pred, double seconds = 10.0) {
+    std::unique_lock<std::mutex> lock(mutex_);
+    return cv_.wait_for(lock, std::chrono::duration<double>(seconds),
+                        [&] { return pred(markers_); });
   }
   size_t triangles() {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -147,7 +189,9 @@ class MarkerState {
   std::mutex mutex_;
   std::condition_variable cv_;
   std::map<int, visualization_msgs::Marker> markers_;
-  size_t arrays_ = 0, delete_alls_ = 0;
+  size_t arrays_ = 0, delete_alls_ = 0, foreign_ = 0;
+  visualization_msgs::Marker last_delete_all_;
+  std::vector<int> deleted_;
 };
 
 /// The latest message of a topic and how many came.
@@ -274,7 +318,8 @@ class TsdfMapperNode : public ::testing::Test {
     spinner_->start();
     status_ = new StatusCollector(*nh_);
     markers_ = new MarkerState(*nh_);
-    mesh_ = new Latest<shape_msgs::Mesh>(*nh_, kNode + "/mesh");
+    // ~mesh is subscribed only in the first test, once it has checked that the
+    // whole mesh is not built without a subscriber.
     odom_ = new Latest<nav_msgs::Odometry>(*nh_, kNode + "/corrected_odom");
     esdf_ = new Latest<sensor_msgs::PointCloud2>(*nh_, kNode + "/esdf_slice");
     tf_buffer_ = new tf2_ros::Buffer;
@@ -303,7 +348,7 @@ class TsdfMapperNode : public ::testing::Test {
     ros::service::waitForService(kNode + "/reset", ros::Duration(30.0));
     const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(30.0);
     while ((points_->getNumSubscribers() == 0 || !status_->connected() || !markers_->connected() ||
-            !mesh_->connected() || !odom_->connected() || !esdf_->connected()) &&
+            !odom_->connected() || !esdf_->connected()) &&
            ros::WallTime::now() < deadline) {
       ros::WallDuration(0.05).sleep();
     }
@@ -339,6 +384,21 @@ class TsdfMapperNode : public ::testing::Test {
     const size_t handled = status_->latest()["handled"];
     points_->publish(sweep);
     return status_->waitFor("handled", handled + 1);
+  }
+
+  /// Subscribes to ~mesh and waits for the connection.
+  static void subscribeMesh() {
+    mesh_ = new Latest<shape_msgs::Mesh>(*nh_, kNode + "/mesh");
+    const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(10.0);
+    while (!mesh_->connected() && ros::WallTime::now() < deadline) ros::WallDuration(0.02).sleep();
+  }
+
+  /// Calls `service` (every service publishes the status before it answers) and
+  /// returns the counters published after the call began.
+  static Counters statusAfter(const std::function<void()>& service) {
+    const size_t before = status_->count();
+    service();
+    return status_->waitForMoreThan(before);
   }
 
   static bool call(const std::string& service) {
@@ -414,10 +474,34 @@ TEST_F(TsdfMapperNode, MeshesTheReplayedSurveyOnTheTrueStructure) {
   EXPECT_EQ(c.at("below_height"), 0u);
   EXPECT_GT(c.at("points_integrated"), sweeps * 1000);
 
-  // The mesh_period update brings the markers; generate_mesh the whole mesh.
+  // Nobody subscribes to ~mesh yet: the mesh_period updates bring the markers
+  // but never build the whole mesh. ~save_mesh brings the mesh up to date
+  // (an incremental update) before the status it publishes.
+  {
+    TempDir out;
+    const Counters unsubscribed = statusAfter([&] {
+      const SaveFile::Response r = callFile("save_mesh", out.file("mesh.ply"));
+      EXPECT_TRUE(r.success) << r.message;
+    });
+    ASSERT_TRUE(markers_->waitUntil([](const std::map<int, visualization_msgs::Marker>& m) {
+      return !m.empty();
+    })) << "no ~mesh_markers";
+    EXPECT_GT(unsubscribed.at("triangles"), 1500u);
+    EXPECT_EQ(unsubscribed.at("whole_meshes"), 0u);
+    // A new subscriber is sent the whole mesh, built for it.
+    subscribeMesh();
+    ASSERT_TRUE(mesh_->connected());
+    const auto first = mesh_->waitForMoreThan(0);
+    ASSERT_TRUE(first) << "no ~mesh for a new subscriber";
+    EXPECT_EQ(first->triangles.size(), unsubscribed.at("triangles"));
+  }
+
+  // generate_mesh publishes the whole mesh (and every block) again.
   const size_t meshes = mesh_->count();
   ASSERT_TRUE(call("generate_mesh"));
   ASSERT_TRUE(mesh_->waitForMoreThan(meshes)) << "no ~mesh after ~generate_mesh";
+  // Two whole meshes built: the new subscriber's and this one.
+  EXPECT_EQ(status_->waitFor("whole_meshes", 2).at("whole_meshes"), 2u);
   // The service published the whole mesh before it returned, but a periodic
   // update taken before the last sweep may have arrived first: let the topics
   // settle (they deliver in order) and take the latest.
@@ -569,12 +653,23 @@ TEST_F(TsdfMapperNode, SaveMapResetAndLoadMapRestoreTheMesh) {
   EXPECT_FLOAT_EQ(layer.voxelSize(), 0.15f);  // the default
   EXPECT_GT(layer.blockCount(), 10u);
 
-  // Reset empties the map and the markers.
-  size_t arrays = markers_->arrays();
+  // Reset empties the map and removes every block published from rviz: one
+  // DELETEALL in the mesh's frame and namespace (rviz's marker display drops
+  // all of its markers on it), no DELETE per block needed.
+  ASSERT_GT(markers_->markers().size(), 10u);
+  const size_t delete_alls = markers_->deleteAlls(), deletes = markers_->deleted().size();
   const size_t meshes = mesh_->count();
   ASSERT_TRUE(call("reset"));
-  ASSERT_TRUE(markers_->waitForMoreThan(arrays));
-  EXPECT_TRUE(markers_->markers().empty());
+  EXPECT_TRUE(markers_->waitUntil([](const std::map<int, visualization_msgs::Marker>& m) {
+    return m.empty();
+  })) << markers_->markers().size()
+      << " markers left after ~reset";
+  EXPECT_EQ(markers_->deleteAlls(), delete_alls + 1);
+  const visualization_msgs::Marker all = markers_->lastDeleteAll();
+  EXPECT_EQ(all.ns, MarkerState::kNs);
+  EXPECT_EQ(all.header.frame_id, "hull");
+  EXPECT_EQ(markers_->deleted().size(), deletes);
+  EXPECT_EQ(markers_->foreign(), 0u);
   const auto empty = mesh_->waitForMoreThan(meshes);
   ASSERT_TRUE(empty);
   EXPECT_TRUE(empty->triangles.empty());
@@ -590,7 +685,7 @@ TEST_F(TsdfMapperNode, SaveMapResetAndLoadMapRestoreTheMesh) {
   EXPECT_FALSE(callFile("load_map", "").success);
 
   // Load brings the saved map and its mesh back.
-  arrays = markers_->arrays();
+  const size_t arrays = markers_->arrays();
   const SaveFile::Response loaded = callFile("load_map", out.file("map.tsdf"));
   ASSERT_TRUE(loaded.success) << loaded.message;
   ASSERT_TRUE(markers_->waitForMoreThan(arrays));
@@ -646,6 +741,101 @@ TEST_F(TsdfMapperNode, ABurstOfSweepsIsDroppedAndCountedNotQueued) {
   std::printf("burst of %zu sweeps: %zu integrated, %zu dropped while busy\n", burst,
               c.at("integrated") - before.at("integrated"),
               c.at("dropped_busy") - before.at("dropped_busy"));
+}
+
+namespace {
+
+/// A sweep of `target`'s sensor: one point per direction of a grid (yaw and
+/// pitch steps of `step` rad, offset by `offset` steps), all at `range`.
+sensor_msgs::PointCloud2 capSweep(double stamp, float range, float offset) {
+  const float step = 0.0215f;  // about 0.1 m apart at 4.65 m: denser than the 0.15 m voxels
+  common::PointCloud cloud;
+  cloud.frame_id = "test_target_sensor";
+  cloud.stamp = stamp;
+  // 9 x 11 = 99 points: fewer than icp_min_points, so ICP leaves these sweeps alone.
+  for (int i = -4; i <= 4; ++i) {
+    for (int j = -5; j <= 5; ++j) {
+      const Eigen::Vector3f d =
+          Eigen::Vector3f(1.0f, std::tan(step * (i + offset)), std::tan(step * (j + offset)))
+              .normalized();
+      cloud.points.push_back(range * d);
+    }
+  }
+  cloud.width = static_cast<uint32_t>(cloud.points.size());
+  return conversions::toMsg(cloud);
+}
+
+/// The markers with a vertex within the box [lo, hi].
+std::vector<int> markersIn(const std::map<int, visualization_msgs::Marker>& markers,
+                           const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) {
+  std::vector<int> ids;
+  for (const auto& m : markers) {
+    for (const geometry_msgs::Point& p : m.second.points) {
+      const Eigen::Vector3d v(p.x, p.y, p.z);
+      if ((v.array() >= lo.array()).all() && (v.array() <= hi.array()).all()) {
+        ids.push_back(m.first);
+        break;
+      }
+    }
+  }
+  return ids;
+}
+
+}  // namespace
+
+// A surface seen again 0.45 m farther away moves there: the block it leaves
+// (voxels_per_side 16 x 0.15 m: x blocks end at 52.8 m) keeps observed voxels
+// but no zero crossing, and its marker is deleted by a DELETE for its id.
+TEST_F(TsdfMapperNode, ABlockWhoseSurfaceLeftItGetsADeleteMarker) {
+  // A sensor of its own, far from the tank and above everything mapped,
+  // looking along x of `hull`.
+  geometry_msgs::TransformStamped t;
+  t.header.frame_id = "hull";
+  t.child_frame_id = "test_target_sensor";
+  t.transform.translation.x = 48.0;
+  t.transform.translation.y = 1.2;
+  t.transform.translation.z = 30.0;
+  t.transform.rotation.w = 1.0;
+  static_tf_->sendTransform(t);
+  const Eigen::Vector3d lo(52.3, 0.6, 29.3), hi(52.8, 1.8, 30.7);      // the first surface
+  const Eigen::Vector3d lo_b(52.9, 0.6, 29.3), hi_b(53.3, 1.8, 30.7);  // the second one
+  ASSERT_TRUE(markersIn(markers_->markers(), lo, hi_b).empty());
+
+  // The surface at 4.65 m (x 52.6 to 52.65), two interleaved grids of rays.
+  double stamp = replay_->sweeps.back().header.stamp.toSec() + 1.0;
+  Counters before = status_->latest();
+  for (const float offset : {0.0f, 0.5f}) {
+    const Counters c = publish(capSweep(stamp += 0.1, 4.65f, offset));
+    ASSERT_EQ(c.at("integrated"), before.at("integrated") + 1)
+        << "dropped without tf: " << c.at("dropped_no_tf") - before.at("dropped_no_tf");
+    before = c;
+  }
+  std::vector<int> first;
+  ASSERT_TRUE(markers_->waitUntil([&](const std::map<int, visualization_msgs::Marker>& m) {
+    first = markersIn(m, lo, hi);
+    return !first.empty();
+  })) << "no marker of the first surface";
+  EXPECT_TRUE(markersIn(markers_->markers(), lo_b, hi_b).empty());
+  const size_t delete_alls = markers_->deleteAlls();
+
+  // The same rays end 0.45 m farther (x 53.05 to 53.1), five times as often.
+  for (int k = 0; k < 10; ++k) {
+    const Counters c = publish(capSweep(stamp += 0.1, 5.1f, 0.5f * (k % 2)));
+    ASSERT_EQ(c.at("integrated"), before.at("integrated") + 1) << "sweep " << k;
+    before = c;
+  }
+  EXPECT_TRUE(markers_->waitUntil([&](const std::map<int, visualization_msgs::Marker>& m) {
+    return markersIn(m, lo, hi).empty() && !markersIn(m, lo_b, hi_b).empty();
+  })) << "the first surface's markers stay or the second's do not come";
+  const std::vector<int> deleted = markers_->deleted();
+  for (const int id : first) {
+    EXPECT_GE(std::count(deleted.begin(), deleted.end(), id), 1) << "no DELETE for marker " << id;
+    EXPECT_EQ(markers_->markers().count(id), 0u) << id;
+  }
+  EXPECT_EQ(markers_->deleteAlls(), delete_alls);  // removed one by one, not all at once
+  EXPECT_EQ(markers_->foreign(), 0u);
+  std::printf("surface moved: %zu marker(s) deleted, %zu marker(s) of the new surface\n",
+              first.size(), markersIn(markers_->markers(), lo_b, hi_b).size());
 }
 
 int main(int argc, char** argv) {

@@ -1,6 +1,7 @@
 // Speed of the TSDF integration on a simulated MAV hull survey: every 64x1024
 // sweep is deskewed with the ground-truth poses and integrated (exact ray casting,
-// 2 threads, 50 m range, no carving).
+// 2 threads, 50 m range, no carving; IntegratorConfig::forLidar() and
+// MesherConfig::forLidar(), as the node and offline_model use them).
 //   targets: median time per sweep (deskew included) < 20 ms at 0.15 m voxels and
 //            < 30 ms at 0.10 m on 2 cores; at 0.10 m the mesh vertices near the
 //            structure lie within 0.012 m of it on average and 95 % within 0.025 m,
@@ -29,11 +30,19 @@
 #include "hull_modelling/tsdf/integrator.h"
 #include "hull_modelling/tsdf/layer.h"
 #include "hull_modelling/tsdf/mesher.h"
+#include "mesh_accuracy.h"
 #include "survey_recorder.h"
 
 using namespace hull_modelling;
 
 namespace {
+
+// Mapping as the node and offline_model do it (forLidar()): distances to the
+// tangent plane of each return (normals from the sweep's grid), a band of one
+// voxel behind the surface, and no cube across a jump of more than two voxels.
+tsdf::IntegratorConfig integratorConfig() { return tsdf::IntegratorConfig::forLidar(); }
+
+tsdf::MesherConfig mesherConfig() { return tsdf::MesherConfig::forLidar(); }
 
 // A sample of the structure surface that the LiDAR saw: the closest true
 // surface point of a return within the integrator's range limits, one per 5 cm cell.
@@ -69,12 +78,6 @@ std::vector<SeenPoint> seenSurface(const std::vector<common::PointCloud>& sweeps
   return out;
 }
 
-double mean(const std::vector<double>& v) {
-  double sum = 0.0;
-  for (double x : v) sum += x;
-  return v.empty() ? 0.0 : sum / v.size();
-}
-
 // Peak resident memory of this process, MB (VmHWM).
 double peakResidentMb() {
   std::ifstream status("/proc/self/status");
@@ -96,43 +99,42 @@ double peakResidentMb() {
 // breakdown by material.
 bool evaluateMesh(tsdf::TsdfLayer& layer, const sim::World& world,
                   const std::vector<SeenPoint>& seen, const std::string& p) {
-  tsdf::MeshIntegrator mesher(&layer);
+  tsdf::MeshIntegrator mesher(&layer, mesherConfig());
   mesher.update(false);
   const common::TriangleMesh mesh = mesher.combinedMesh();
   bench::info(p + "mesh_triangles", static_cast<double>(mesh.triangles.size()), "triangles");
   const mesh::ClosestPointQuery truth(world.structure.mesh);
   std::vector<double> distances, thin, thick;
   std::map<sim::Material, std::vector<double>> by_material;
-  for (const Eigen::Vector3f& v : mesh.vertices.points) {
-    const mesh::ClosestPoint c = truth.closest(v.cast<double>(), 0.5);
-    if (!c.found()) continue;
-    distances.push_back(c.distance);
-    by_material[world.structure.materials[c.triangle]].push_back(c.distance);
+  for (const bench::VertexError& e : bench::vertexErrors(mesh, truth)) {
+    distances.push_back(e.distance);
+    by_material[world.structure.materials[e.triangle]].push_back(e.distance);
     // Parts thinner than about a voxel (railings, posts: triangles with an edge
     // under 12 cm) cannot be represented by a 0.10 m TSDF; shown apart.
-    const Eigen::Vector3i& t = world.structure.mesh.triangles[c.triangle];
+    const Eigen::Vector3i& t = world.structure.mesh.triangles[e.triangle];
     const auto& w = world.structure.mesh.vertices.points;
     const float shortest = std::min(
         {(w[t[0]] - w[t[1]]).norm(), (w[t[1]] - w[t[2]]).norm(), (w[t[2]] - w[t[0]]).norm()});
-    (shortest < 0.12f ? thin : thick).push_back(c.distance);
+    (shortest < 0.12f ? thin : thick).push_back(e.distance);
   }
-  bench::info(p + "mesh_vertices_on_structure", static_cast<double>(distances.size()), "vertices");
-  bool met = bench::report(p + "mesh_mean_distance", mean(distances), "m", 0.012, false);
-  met = bench::report(p + "mesh_p95_distance", common::percentile(distances, 0.95), "m", 0.025,
-                      false) &&
-        met;
+  const bench::DistanceSummary all = bench::summarize(distances);
+  bench::info(p + "mesh_vertices_on_structure", static_cast<double>(all.count), "vertices");
+  bool met = bench::report(p + "mesh_mean_distance", all.mean, "m", 0.012, false);
+  met = bench::report(p + "mesh_p95_distance", all.p95, "m", 0.025, false) && met;
   for (const auto& [name, d] :
        {std::pair<const char*, const std::vector<double>&>{"thin_parts", thin},
         {"other_parts", thick}}) {
-    bench::info(p + name + ".vertices", static_cast<double>(d.size()), "vertices");
-    bench::info(p + name + ".mean_distance", mean(d), "m");
-    bench::info(p + name + ".p95_distance", common::percentile(d, 0.95), "m");
+    const bench::DistanceSummary s = bench::summarize(d);
+    bench::info(p + name + ".vertices", static_cast<double>(s.count), "vertices");
+    bench::info(p + name + ".mean_distance", s.mean, "m");
+    bench::info(p + name + ".p95_distance", s.p95, "m");
   }
   for (const auto& [material, d] : by_material) {
     const std::string m = p + "material_" + sim::materialName(material) + ".";
-    bench::info(m + "vertices", static_cast<double>(d.size()), "vertices");
-    bench::info(m + "mean_distance", mean(d), "m");
-    bench::info(m + "p95_distance", common::percentile(d, 0.95), "m");
+    const bench::DistanceSummary s = bench::summarize(d);
+    bench::info(m + "vertices", static_cast<double>(s.count), "vertices");
+    bench::info(m + "mean_distance", s.mean, "m");
+    bench::info(m + "p95_distance", s.p95, "m");
   }
 
   const mesh::ClosestPointQuery model(mesh);
@@ -223,13 +225,12 @@ int main(int argc, char** argv) {
   const tsdf::SensorPoseFunction& hull_T_sensor = survey.hull_T_sensor;
   const sim::SurveySimulator& simulator = survey.simulator;
   const std::vector<SeenPoint> seen =
-      seenSurface(rec.sweeps, hull_T_sensor, simulator.world(), tsdf::IntegratorConfig());
+      seenSurface(rec.sweeps, hull_T_sensor, simulator.world(), integratorConfig());
 
   bool all_met = true;
   for (const auto& [voxel, target] : {std::pair<float, double>{0.15f, 20.0}, {0.10f, 30.0}}) {
     tsdf::TsdfLayer layer(voxel, 16);
-    tsdf::IntegratorConfig ic;  // defaults: 3.5 voxels, 50 m, 0.55 m, 1.5 m, 2 threads
-    tsdf::TsdfIntegrator integrator(&layer, ic);
+    tsdf::TsdfIntegrator integrator(&layer, integratorConfig());
     std::vector<double> times;
     size_t rays = 0, updates = 0, below = 0;
     for (const common::PointCloud& sweep : rec.sweeps) {
@@ -271,6 +272,6 @@ int main(int argc, char** argv) {
     }
     all_met = all_met && met;
   }
-  runOpen3d(rec.sweeps, hull_T_sensor, simulator.world(), seen, tsdf::IntegratorConfig(), 0.10f);
+  runOpen3d(rec.sweeps, hull_T_sensor, simulator.world(), seen, integratorConfig(), 0.10f);
   return all_met ? 0 : 1;
 }

@@ -25,14 +25,15 @@
 #include "hull_modelling/common/timing.h"
 #include "hull_modelling/common/trajectory.h"
 #include "hull_modelling/common/trajectory_eval.h"
+#include "hull_modelling/mesh/closest_point.h"
 #include "hull_modelling/odometry/lidar_odometry.h"
-#include "hull_modelling/sim/ray_caster.h"
 #include "hull_modelling/sim/survey.h"
 #include "hull_modelling/tsdf/deskew.h"
 #include "hull_modelling/tsdf/icp.h"
 #include "hull_modelling/tsdf/integrator.h"
 #include "hull_modelling/tsdf/layer.h"
 #include "hull_modelling/tsdf/mesher.h"
+#include "mesh_accuracy.h"
 #include "survey_recorder.h"
 
 using namespace hull_modelling;
@@ -67,7 +68,7 @@ struct Pipeline {
         use_icp(with_icp) {}
 
   static tsdf::IntegratorConfig integratorConfig(double pad_height) {
-    tsdf::IntegratorConfig c;  // defaults: 3.5 voxels, 50 m, 0.55 m, 2 threads
+    tsdf::IntegratorConfig c = tsdf::IntegratorConfig::forLidar();  // as offline_model
     c.height_threshold = static_cast<float>(pad_height + 1.5);  // 1.5 m above the pad
     return c;
   }
@@ -178,23 +179,13 @@ class Sink : public sim::SurveySink {
   std::vector<double> odometry_seconds_;
 };
 
-/// Mean and 95th percentile of the distances of the mesh vertices within 0.5 m
-/// of the true structure, the mesh taken to `hull` by `hull_T_world`.
-std::pair<double, double> meshError(Pipeline& p, const sim::RayCaster& caster,
-                                    const Eigen::Isometry3d& hull_T_world, size_t* count) {
-  tsdf::MeshIntegrator mesher(&p.layer);
+/// The distances of the mesh vertices within 0.5 m of the true structure, the
+/// mesh taken to `hull` by `hull_T_world`.
+bench::DistanceSummary meshError(Pipeline& p, const mesh::ClosestPointQuery& truth,
+                                 const Eigen::Isometry3d& hull_T_world) {
+  tsdf::MeshIntegrator mesher(&p.layer, tsdf::MesherConfig::forLidar());
   mesher.update(false);
-  const common::TriangleMesh mesh = mesher.combinedMesh();
-  std::vector<double> distances;
-  for (const Eigen::Vector3f& v : mesh.vertices.points) {
-    const double d = caster.distanceToStructure(hull_T_world * v.cast<double>(), 0.5);
-    if (std::isfinite(d)) distances.push_back(d);
-  }
-  double mean = 0.0;
-  for (double d : distances) mean += d;
-  mean = distances.empty() ? 1e9 : mean / distances.size();
-  *count = distances.size();
-  return {mean, common::percentile(distances, 0.95)};
+  return bench::summarize(bench::vertexErrors(mesher.combinedMesh(), truth, hull_T_world));
 }
 
 }  // namespace
@@ -216,18 +207,20 @@ int main(int argc, char** argv) {
   std::printf("%zu sweeps over %.1f s simulated, processed in %.1f s\n", sink.truth_hull.size(),
               duration, watch.seconds());
 
-  const sim::RayCaster caster(simulator.world());
+  const mesh::ClosestPointQuery truth(simulator.world().structure.mesh);
   bool all_met = true;
   for (const auto& p : sink.pipelines) {
     const std::string prefix = "tsdf_icp." + p->name + ".";
     // The pipeline's world frame to `hull`: Umeyama on its trajectory.
     const common::TrajectoryError e =
         common::absoluteTrajectoryError(p->corrected, sink.truth_hull);
-    size_t count = 0;
-    const auto [mean, p95] = meshError(*p, caster, e.alignment, &count);
+    const bench::DistanceSummary error = meshError(*p, truth, e.alignment);
+    // No vertex near the structure: no model at all.
+    const double mean = error.count > 0 ? error.mean : 1e9;
     bench::info(prefix + "ate_rmse_in_hull_frame", e.rmse, "m");
-    bench::info(prefix + "mesh_vertices_on_structure", static_cast<double>(count), "vertices");
-    bench::info(prefix + "mesh_p95_distance", p95, "m");
+    bench::info(prefix + "mesh_vertices_on_structure", static_cast<double>(error.count),
+                "vertices");
+    bench::info(prefix + "mesh_p95_distance", error.p95, "m");
     if (p->name == "odometry_icp") {
       all_met = bench::report("tsdf_odometry_icp_mean_0.5m", mean, "m", 0.045, false) && all_met;
     } else {

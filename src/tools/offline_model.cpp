@@ -52,7 +52,8 @@ struct Options {
   bool tsdf = true;
   float voxel_size = 0.15f;
   int voxels_per_side = 16;
-  hm::tsdf::IntegratorConfig integrator;
+  hm::tsdf::IntegratorConfig integrator = hm::tsdf::IntegratorConfig::forLidar();
+  hm::tsdf::MesherConfig mesher = hm::tsdf::MesherConfig::forLidar();
   hm::tsdf::TsdfIcpConfig icp;
   bool icp_given = false;  ///< --icp or --no-icp on the command line
   bool refine = true;      ///< refine the mesh into OUT/mesh.ply
@@ -262,7 +263,7 @@ hm::common::Trajectory buildModel(rosbag::Bag& bag, const Options& options,
   }
   progress.finish();
   hm::tsdf::saveLayer(options.out + "/map.tsdf", layer);
-  hm::tsdf::MesherConfig mesher_config;
+  hm::tsdf::MesherConfig mesher_config = options.mesher;
   mesher_config.colour_mode = hm::tsdf::MeshColourMode::kNone;  // LiDAR sweeps carry no colour
   hm::tsdf::MeshIntegrator mesher(&layer, mesher_config);
   mesher.update(false);
@@ -454,6 +455,21 @@ int main(int argc, char** argv) {
       ->check(CLI::NonNegativeNumber);
   app.add_option("--height-threshold", t.height_threshold,
                  "m above the first pose before anything is fused");
+  app.add_option("--behind-truncation-voxels", t.behind_truncation_voxels,
+                 "voxels; with normal distances the band ends this far behind the surface "
+                 "(0: at the truncation)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_flag("--normal-distance,!--no-normal-distance", t.normal_distance,
+               "distances along the surface normals from the sweep's grid (else along the rays)");
+  app.add_option("--normal-max-range-jump", t.normal_max_range_jump,
+                 "fraction of the range; farther grid neighbours are across a depth edge")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--normal-min-cos-incidence", t.normal_min_cos_incidence,
+                 "flatter normals fall back to the distance along the ray")
+      ->check(CLI::Range(0.0, 0.999));
+  app.add_option("--mesh-max-crossing-jump-voxels", options.mesher.max_crossing_jump_voxels,
+                 "voxels; crossings between more distant values are not meshed (0: off)")
+      ->check(CLI::NonNegativeNumber);
   app.add_flag("--carve-free-space", t.carve_free_space, "update the whole ray, not only the band");
   app.add_option("--tsdf-threads", t.threads, "threads of the integrator")
       ->check(CLI::Range(1, 64));

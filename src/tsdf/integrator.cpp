@@ -28,6 +28,9 @@ uint8_t blendChannel(float old_weight, uint8_t old_value, float weight, uint8_t 
   return static_cast<uint8_t>(std::min(255.0f, std::max(0.0f, v + 0.5f)));
 }
 
+// The longest band along a ray, in band lengths along the normal.
+constexpr float kMaxStretch = 4.0f;
+
 // The per-thread part of the integration: walks every ray and applies the
 // updates of the blocks this thread owns.
 class RayCaster {
@@ -36,7 +39,9 @@ class RayCaster {
     float voxel_size;
     int voxels_per_side;
     float truncation;
+    float behind;  ///< m; the band ends this far behind the surface (distance along a normal)
     float drop_off_epsilon;
+    float projective_drop_off_epsilon;  ///< projective distances: the band ends at -truncation
     bool drop_off;
     bool carve;
     float max_weight;
@@ -48,12 +53,23 @@ class RayCaster {
 
   size_t updates() const { return updates_; }
 
+  // `normal`: unit, towards the sensor, or zero for the projective distance.
   void cast(const Eigen::Vector3f& origin, const Eigen::Vector3f& point, float range,
-            float ray_weight, const float* intensity, const common::Rgb* color) {
+            const Eigen::Vector3f& normal, float ray_weight, const float* intensity,
+            const common::Rgb* color) {
     const float inv_voxel = 1.0f / p_.voxel_size;
+    const bool planar = normal.x() != 0.0f || normal.y() != 0.0f || normal.z() != 0.0f;
     const Eigen::Vector3f dir = (point - origin) / range;
-    const float start_dist = p_.carve ? 0.0f : std::max(0.0f, range - p_.truncation);
-    const float end_dist = range + p_.truncation;
+    // With a normal the band (truncation in front, p_.behind behind) is along the
+    // normal: 1 / cos(incidence) times longer along the ray, at most kMaxStretch.
+    float stretch = 1.0f;
+    if (planar) stretch = 1.0f / std::max(-normal.dot(dir), 1.0f / kMaxStretch);
+    // The short band behind the surface goes with the distance along the normal;
+    // projective distances keep the whole truncation behind it.
+    const float behind = planar ? p_.behind : p_.truncation;
+    const float drop_off_epsilon = planar ? p_.drop_off_epsilon : p_.projective_drop_off_epsilon;
+    const float start_dist = p_.carve ? 0.0f : std::max(0.0f, range - stretch * p_.truncation);
+    const float end_dist = range + stretch * behind;
     // The segment in voxel units.
     const Eigen::Vector3f a = (origin + dir * start_dist) * inv_voxel;
     const Eigen::Vector3f b = (origin + dir * end_dist) * inv_voxel;
@@ -93,15 +109,17 @@ class RayCaster {
     bool owned = owner(block) == thread_;
     Block* blk = nullptr;
     const float origin_proj = origin.dot(dir);
+    const float point_proj = normal.dot(point);
     for (int i = 0;; ++i) {
       if (owned) {
         const Eigen::Vector3f centre =
             (global.cast<float>() + Eigen::Vector3f::Constant(0.5f)) * p_.voxel_size;
-        const float sdf = range - (centre.dot(dir) - origin_proj);
-        if (sdf >= -p_.truncation) {
+        const float sdf =
+            planar ? normal.dot(centre) - point_proj : range - (centre.dot(dir) - origin_proj);
+        if (sdf >= -behind) {
           float w = ray_weight;
-          if (p_.drop_off && sdf < -p_.drop_off_epsilon) {
-            w *= (p_.truncation + sdf) / (p_.truncation - p_.drop_off_epsilon);
+          if (p_.drop_off && sdf < -drop_off_epsilon) {
+            w *= (behind + sdf) / (behind - drop_off_epsilon);
           }
           if (w > 0.0f) {
             if (blk == nullptr) blk = blockFor(block);
@@ -177,12 +195,19 @@ TsdfIntegrator::TsdfIntegrator(TsdfLayer* layer, const IntegratorConfig& config)
   if (!(config_.truncation_voxels > 0.0f) || !(config_.max_range > 0.0f) ||
       !(config_.robot_radius >= 0.0f) || !(config_.max_weight > 0.0f) ||
       !(config_.weight_min_range > 0.0f) || std::isnan(config_.height_threshold) ||
-      config_.threads < 1) {
+      config_.threads < 1 || !(config_.behind_truncation_voxels >= 0.0f) ||
+      !(config_.normal_max_range_jump > 0.0f) || !(config_.normal_min_cos_incidence >= 0.0f) ||
+      !(config_.normal_min_cos_incidence < 1.0f)) {
     throw std::invalid_argument(
-        "TSDF integrator: truncation_voxels, max_range, max_weight and weight_min_range must be "
-        "positive, robot_radius non-negative, height_threshold a number and threads >= 1");
+        "TSDF integrator: truncation_voxels, max_range, max_weight, weight_min_range and "
+        "normal_max_range_jump must be positive, robot_radius and behind_truncation_voxels "
+        "non-negative, normal_min_cos_incidence in [0, 1), height_threshold a number and "
+        "threads >= 1");
   }
   truncation_ = config_.truncation_voxels * layer_->voxelSize();
+  behind_ = config_.behind_truncation_voxels > 0.0f
+                ? std::min(truncation_, config_.behind_truncation_voxels * layer_->voxelSize())
+                : truncation_;
 }
 
 bool TsdfIntegrator::checkHeight(const Eigen::Vector3f& sensor_origin, size_t n,
@@ -190,6 +215,39 @@ bool TsdfIntegrator::checkHeight(const Eigen::Vector3f& sensor_origin, size_t n,
   if (!started_ && sensor_origin.z() > config_.height_threshold) started_ = true;
   if (!started_) stats->skipped_below_height += n;
   return started_;
+}
+
+Eigen::Vector3f TsdfIntegrator::gridNormal(const common::PointCloud& sweep, size_t i,
+                                           float range) const {
+  const size_t w = sweep.width, h = sweep.height;
+  const size_t row = i / w, col = i % w;
+  const float max_jump = config_.normal_max_range_jump * range;
+  // A neighbour counts when it is valid and at about the same range (no depth edge).
+  const auto usable = [&](size_t j) -> bool {
+    return sweep.isValid(j) && std::abs(sweep.points[j].norm() - range) <= max_jump;
+  };
+  // The difference across point i along the grid, central when both sides count.
+  const auto tangent = [&](bool has_minus, size_t minus, bool has_plus, size_t plus,
+                           Eigen::Vector3f* t) -> bool {
+    const bool m = has_minus && usable(minus), q = has_plus && usable(plus);
+    if (!m && !q) return false;
+    *t = sweep.points[q ? plus : i] - sweep.points[m ? minus : i];
+    return true;
+  };
+  Eigen::Vector3f along_row, along_column;
+  if (!tangent(col > 0, i - 1, col + 1 < w, i + 1, &along_row) ||
+      !tangent(row > 0, i - w, row + 1 < h, i + w, &along_column)) {
+    return Eigen::Vector3f::Zero();
+  }
+  Eigen::Vector3f normal = along_row.cross(along_column);
+  const float length = normal.norm();
+  if (!(length > 0.0f) || !std::isfinite(length)) return Eigen::Vector3f::Zero();
+  normal /= length;
+  // Towards the sensor, at the sensor's origin in its own frame.
+  const float cos_incidence = -normal.dot(sweep.points[i]) / range;
+  if (cos_incidence < 0.0f) normal = -normal;
+  if (std::abs(cos_incidence) < config_.normal_min_cos_incidence) return Eigen::Vector3f::Zero();
+  return normal;
 }
 
 bool TsdfIntegrator::keepRange(float range, IntegrationStats* stats) const {
@@ -206,9 +264,9 @@ bool TsdfIntegrator::keepRange(float range, IntegrationStats* stats) const {
 }
 
 void TsdfIntegrator::addRay(const Eigen::Vector3f& origin, const Eigen::Vector3f& point,
-                            float range, size_t source) {
+                            float range, size_t source, const Eigen::Vector3f& normal) {
   const float r = std::max(range, config_.weight_min_range);
-  rays_.push_back(Ray{origin, point, range, 1.0f / (r * r), source});
+  rays_.push_back(Ray{origin, point, normal, range, 1.0f / (r * r), source});
 }
 
 IntegrationStats TsdfIntegrator::integrate(const Eigen::Isometry3f& world_T_sensor,
@@ -251,6 +309,9 @@ IntegrationStats TsdfIntegrator::integrateSweep(const common::PointCloud& sweep,
   IntegrationStats stats;
   const size_t n = sweep.size();
   stats.points = n;
+  // Normals need the grid: an organized sweep of at least two rows.
+  const bool grid = config_.normal_distance && sweep.height > 1 && sweep.width > 1 &&
+                    static_cast<size_t>(sweep.width) * sweep.height == n;
   const Eigen::Isometry3d& at_stamp = poses.atStamp();
   if (!at_stamp.matrix().allFinite()) {
     throw std::invalid_argument("TSDF integrator: the sensor pose at the stamp is not finite");
@@ -267,7 +328,9 @@ IntegrationStats TsdfIntegrator::integrateSweep(const common::PointCloud& sweep,
     const float range = p.norm();
     if (!keepRange(range, &stats)) continue;
     const Eigen::Isometry3f& world_T_sensor = poses.at(i);
-    addRay(world_T_sensor.translation(), world_T_sensor * p, range, i);
+    Eigen::Vector3f normal = Eigen::Vector3f::Zero();
+    if (grid) normal = world_T_sensor.linear() * gridNormal(sweep, i, range);
+    addRay(world_T_sensor.translation(), world_T_sensor * p, range, i, normal);
   }
   castRays(sweep.intensity.empty() ? nullptr : &sweep.intensity,
            sweep.colors.empty() ? nullptr : &sweep.colors, &stats);
@@ -282,8 +345,10 @@ void TsdfIntegrator::castRays(const std::vector<float>* intensity,
   params.voxel_size = layer_->voxelSize();
   params.voxels_per_side = layer_->voxelsPerSide();
   params.truncation = truncation_;
-  // The drop-off starts one voxel behind the surface (half the band at most).
-  params.drop_off_epsilon = std::min(params.voxel_size, 0.5f * truncation_);
+  // The drop-off starts one voxel behind the surface (half the band behind at most).
+  params.behind = behind_;
+  params.drop_off_epsilon = std::min(params.voxel_size, 0.5f * behind_);
+  params.projective_drop_off_epsilon = std::min(params.voxel_size, 0.5f * truncation_);
   params.drop_off = config_.weight_drop_off;
   params.carve = config_.carve_free_space;
   params.max_weight = config_.max_weight;
@@ -293,7 +358,7 @@ void TsdfIntegrator::castRays(const std::vector<float>* intensity,
   std::mutex layer_mutex;
   auto work = [&](RayCaster* caster) {
     for (const Ray& ray : rays_) {
-      caster->cast(ray.origin, ray.point, ray.range, ray.weight,
+      caster->cast(ray.origin, ray.point, ray.range, ray.normal, ray.weight,
                    intensity ? &(*intensity)[ray.source] : nullptr,
                    colors ? &(*colors)[ray.source] : nullptr);
     }

@@ -289,6 +289,17 @@ common::Rgb heightColour(float z, float z_min, float z_max) {
 
 namespace {
 
+// Whether the surface crosses an edge of the cube between distances that differ
+// by more than max_jump (MesherConfig::max_crossing_jump_voxels).
+bool hasDiscontinuity(const float* d, const std::array<size_t, 8>& corner, int config_bits,
+                      float max_jump) {
+  for (const CubeEdge& e : tables().edges) {
+    if (((config_bits >> e.lower) & 1) == ((config_bits >> e.upper) & 1)) continue;
+    if (std::abs(d[corner[e.lower]] - d[corner[e.upper]]) > max_jump) return true;
+  }
+  return false;
+}
+
 void meshBlockWith(const TsdfLayer& layer, const Index3& block_index, const MesherConfig& config,
                    float z_min, float z_max, Neighbourhood* nb, BlockMesh* out) {
   out->clear();
@@ -305,6 +316,9 @@ void meshBlockWith(const TsdfLayer& layer, const Index3& block_index, const Mesh
   }
   const int en = n + 1;
   std::vector<size_t> touched;
+  const float max_jump = config.max_crossing_jump_voxels > 0.0f
+                             ? config.max_crossing_jump_voxels * h
+                             : std::numeric_limits<float>::infinity();
 
   // The vertex on the edge from padded voxel p along `axis`; local cube index l.
   const auto vertex_on = [&](size_t p, const Index3& l, int axis) -> int32_t {
@@ -359,6 +373,10 @@ void meshBlockWith(const TsdfLayer& layer, const Index3& block_index, const Mesh
         int config_bits = 0;
         for (int c = 0; c < 8; ++c) config_bits |= (d[corner[c]] < 0.0f) << c;
         if (config_bits == 0 || config_bits == 255) continue;
+        if (max_jump < std::numeric_limits<float>::infinity() &&
+            hasDiscontinuity(d, corner, config_bits, max_jump)) {
+          continue;
+        }
         std::array<int32_t, 12> ids;
         ids.fill(-1);
         for (const auto& tri : t.triangles[config_bits]) {
@@ -394,14 +412,25 @@ void meshBlock(const TsdfLayer& layer, const Index3& block_index, const MesherCo
   meshBlockWith(layer, block_index, config, z_min, z_max, &nb, out);
 }
 
+namespace {
+
+void checkMesherArguments(const TsdfLayer* layer, const MesherConfig& config) {
+  if (layer == nullptr) throw std::invalid_argument("mesh integrator: no TSDF layer");
+  if (!(config.max_crossing_jump_voxels >= 0.0f)) {
+    throw std::invalid_argument("mesh integrator: max_crossing_jump_voxels must be >= 0");
+  }
+}
+
+}  // namespace
+
 MeshIntegrator::MeshIntegrator(TsdfLayer* layer, MesherConfig config)
     : mutable_layer_(layer), layer_(layer), config_(config) {
-  if (layer == nullptr) throw std::invalid_argument("mesh integrator: no TSDF layer");
+  checkMesherArguments(layer, config_);
 }
 
 MeshIntegrator::MeshIntegrator(const TsdfLayer* layer, MesherConfig config)
     : mutable_layer_(nullptr), layer_(layer), config_(config) {
-  if (layer == nullptr) throw std::invalid_argument("mesh integrator: no TSDF layer");
+  checkMesherArguments(layer, config_);
 }
 
 void MeshIntegrator::clear() {

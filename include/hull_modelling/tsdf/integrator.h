@@ -4,10 +4,15 @@
 // in the manner of voxblox's "simple" integrator, made for a LiDAR.
 //
 // For every point p seen from the sensor origin o, the voxels along the ray
-// within +/- truncation of p (or, when carving, all the way from o) are updated
+// from truncation before p (or, when carving, all the way from o) to the end of
+// the band behind it (behind_truncation_voxels) are updated
 // with the projective signed distance sdf = |p - o| - (c - o) . (p - o) / |p - o|
 // of their centre c (positive in front of the surface) as a weighted average:
 //   D = (W * D + w * min(sdf, truncation)) / (W + w),  W = min(W + w, max_weight).
+// With normal_distance, a point of an organized sweep whose surface normal n
+// (towards the sensor) can be estimated from its grid neighbours gives instead
+// the distance to its tangent plane, sdf = n . (c - p), to the voxels within
+// +truncation in front and behind_truncation behind it along n.
 //
 // Both cores: each thread walks the rays in input order and applies only the
 // updates of the blocks it owns (blocks are shared out by index), so every voxel
@@ -29,6 +34,13 @@ namespace tsdf {
 struct IntegratorConfig {
   /// Truncation distance in voxels (truncation = truncation_voxels * voxel size).
   float truncation_voxels = 3.5f;
+  /// With a normal (normal_distance), the band ends this many voxels behind the
+  /// surface (at most truncation_voxels; 0: at the truncation distance). A short
+  /// band keeps the rays that hit one side of a thin part (railings, posts) from
+  /// marking the free space on its other side as behind a surface. Projective
+  /// distances (no normal found, unorganized points) keep the whole truncation
+  /// behind the surface: a short band would cut into surfaces seen obliquely.
+  float behind_truncation_voxels = 0.0f;
   /// Points farther than this from the sensor are dropped, m.
   float max_range = 50.0f;
   /// Points closer than this belong to the robot and are dropped, m (min range).
@@ -42,12 +54,37 @@ struct IntegratorConfig {
   /// more; the clip keeps the weight at most 1 / weight_min_range^2, m.
   float weight_min_range = 1.0f;
   /// Behind the surface the weight drops off linearly from one voxel behind it
-  /// to zero at -truncation.
+  /// (half the band at most) to zero at the end of the band.
   bool weight_drop_off = true;
+  /// In an organized sweep (integrateSweep), the signed distance of a voxel is
+  /// its distance to the plane through the point whose normal comes from the
+  /// neighbouring returns in the grid (exact for a plane even where a voxel sees
+  /// rays on one side only, as at the border of a view); the projective distance
+  /// where no normal is found and for unorganized points. (The gradient of a
+  /// projective field follows the rays, which also gives ICP against the map
+  /// (TsdfIcp) a spurious constraint along a smooth hull.)
+  bool normal_distance = false;
+  /// A grid neighbour takes part in the normal when its range differs from the
+  /// point's by at most this fraction of the range (else: a depth edge).
+  float normal_max_range_jump = 0.05f;
+  /// Normals more oblique to the ray than this (cosine of the incidence angle)
+  /// are not trusted: the projective distance is used.
+  float normal_min_cos_incidence = 0.1f;
   /// Also update (carve) the free space along the whole ray from the sensor.
   bool carve_free_space = false;
   /// Worker threads (>= 1).
   int threads = 2;
+
+  /// The configuration for organized LiDAR sweeps that the node and the offline
+  /// tools start from: distances along the grid normals and a band of one voxel
+  /// behind the surface (on a simulated hull survey at 0.10 m: mesh p95 0.016 m
+  /// against 0.041 m with projective distances).
+  static IntegratorConfig forLidar() {
+    IntegratorConfig c;
+    c.normal_distance = true;
+    c.behind_truncation_voxels = 1.0f;
+    return c;
+  }
 };
 
 struct IntegrationStats {
@@ -101,6 +138,7 @@ class TsdfIntegrator {
   struct Ray {
     Eigen::Vector3f origin;
     Eigen::Vector3f point;
+    Eigen::Vector3f normal;  ///< unit, towards the sensor; zero: projective distance
     float range;
     float weight;
     size_t source;  ///< index of the point in the input
@@ -111,13 +149,17 @@ class TsdfIntegrator {
   /// Range checks of one point; false (and counts) when it is dropped.
   bool keepRange(float range, IntegrationStats* stats) const;
   void addRay(const Eigen::Vector3f& origin, const Eigen::Vector3f& point, float range,
-              size_t source);
+              size_t source, const Eigen::Vector3f& normal = Eigen::Vector3f::Zero());
+  /// The unit surface normal at point i of an organized sweep (sensor frame,
+  /// towards the sensor) from its grid neighbours; zero when none is found.
+  Eigen::Vector3f gridNormal(const common::PointCloud& sweep, size_t i, float range) const;
   void castRays(const std::vector<float>* intensity, const std::vector<common::Rgb>* colors,
                 IntegrationStats* stats);
 
   TsdfLayer* layer_;
   IntegratorConfig config_;
   float truncation_;
+  float behind_;
   bool started_ = false;
   std::vector<Ray, Eigen::aligned_allocator<Ray>> rays_;  ///< scratch, reused between calls
 };

@@ -32,6 +32,13 @@ enum class MeshColourMode {
 struct MesherConfig {
   /// A cube is meshed only when all 8 corner voxels have at least this weight.
   float min_weight = 1e-4f;
+  /// A cube is not meshed when the surface crosses one of its edges between
+  /// distances that differ by more than this many voxels: a distance field
+  /// changes by at most one voxel along an edge, so such a crossing joins views
+  /// that disagree (the far side of a thin part, an edge seen from both sides).
+  /// Meant for fields of Euclidean distances (IntegratorConfig::normal_distance):
+  /// projective distances change faster at oblique incidence. 0: off.
+  float max_crossing_jump_voxels = 0.0f;
   MeshColourMode colour_mode = MeshColourMode::kFused;
   /// Intensity mapped to black and white in kIntensity mode.
   float intensity_min = 0.0f;
@@ -42,6 +49,14 @@ struct MesherConfig {
   float height_max = 0.0f;
   /// Threads used by update(); 0 for one per core.
   int num_threads = 0;
+
+  /// With IntegratorConfig::forLidar(): crossings that jump by more than two
+  /// voxels are not meshed.
+  static MesherConfig forLidar() {
+    MesherConfig c;
+    c.max_crossing_jump_voxels = 2.0f;
+    return c;
+  }
 };
 
 /// A lattice edge: the global index of its lower voxel and its axis (0 x, 1 y, 2 z).
@@ -82,7 +97,8 @@ common::Rgb heightColour(float z, float z_min, float z_max);
 class MeshIntegrator {
  public:
   /// Keeps the layer pointer; update() may clear the blocks' kMesh flags.
-  /// Throws std::invalid_argument on a null layer.
+  /// Throws std::invalid_argument on a null layer or a negative (or NaN)
+  /// max_crossing_jump_voxels.
   MeshIntegrator(TsdfLayer* layer, MesherConfig config = MesherConfig());
   /// A read-only layer: update() never clears flags (the owner does).
   MeshIntegrator(const TsdfLayer* layer, MesherConfig config = MesherConfig());

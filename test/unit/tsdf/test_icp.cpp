@@ -412,36 +412,64 @@ TEST(TsdfIcpDrift, CorrectsADriftingTrajectoryAlongTheHull) {
     return pose(drift_velocity * dt, drift_yaw_rate * dt) * truth(t);
   };
 
-  TsdfLayer layer(0.15f, 16);
+  // The normal of the hull's side in `earth` (the sensor faces it).
+  const Vector3d normal = world.earth_T_hull.linear() * Vector3d::UnitY();
+  struct Errors {
+    double drift = 0.0, corrected = 0.0, last = 0.0;    ///< mean and last, m
+    double drift_across = 0.0, corrected_across = 0.0;  ///< along the side's normal
+    size_t accepted = 0, integrated = 0;
+  };
+  auto fly = [&](const IntegratorConfig& config) {
+    TsdfLayer layer(0.15f, 16);
+    TsdfIntegrator integrator(&layer, config);
+    const TsdfIcp icp(layer, TsdfIcpConfig());
+    IcpCorrection correction;
+    Errors e;
+    const int sweeps = 30;
+    for (int k = 0; k < sweeps; ++k) {
+      const double stamp = t0 + 0.1 * k;
+      const common::PointCloud sweep = lidar.sweep(stamp, truth, 1000 + k);
+      const IcpIntegrationResult r =
+          integrateWithIcp(sweep, drifting, &icp, &correction, &integrator);
+      EXPECT_EQ(r.icp_run, k >= 10);
+      const Vector3d d = drifting(stamp).translation() - truth(stamp).translation();
+      const Vector3d c = r.world_T_sensor.translation() - truth(stamp).translation();
+      e.drift += d.norm() / sweeps;
+      e.corrected += c.norm() / sweeps;
+      e.drift_across += std::abs(d.dot(normal)) / sweeps;
+      e.corrected_across += std::abs(c.dot(normal)) / sweeps;
+      e.last = c.norm();
+    }
+    std::printf(
+        "mean error: drifting %.3f m, corrected %.3f m (last %.3f m); off the side "
+        "%.3f -> %.3f m; ICP %s\n",
+        e.drift, e.corrected, e.last, e.drift_across, e.corrected_across,
+        correction.summary().c_str());
+    e.accepted = correction.accepted();
+    e.integrated = correction.integratedSweeps();
+    return e;
+  };
   IntegratorConfig ic;
   ic.height_threshold = -100.0f;
-  TsdfIntegrator integrator(&layer, ic);
-  const TsdfIcp icp(layer, TsdfIcpConfig());
-  IcpCorrection correction;
-  double drift_error = 0.0, corrected_error = 0.0, last_corrected = 0.0;
-  int sweeps = 0;
-  for (int k = 0; k < 30; ++k) {
-    const double stamp = t0 + 0.1 * k;
-    const common::PointCloud sweep = lidar.sweep(stamp, truth, 1000 + k);
-    const IcpIntegrationResult r =
-        integrateWithIcp(sweep, drifting, &icp, &correction, &integrator);
-    EXPECT_EQ(r.icp_run, k >= 10);
-    const double e_drift = (drifting(stamp).translation() - truth(stamp).translation()).norm();
-    const double e_corr = (r.world_T_sensor.translation() - truth(stamp).translation()).norm();
-    drift_error += e_drift;
-    corrected_error += e_corr;
-    last_corrected = e_corr;
-    ++sweeps;
-  }
-  drift_error /= sweeps;
-  corrected_error /= sweeps;
-  std::printf("mean error: drifting %.3f m, corrected %.3f m (last %.3f m); ICP %s\n", drift_error,
-              corrected_error, last_corrected, correction.summary().c_str());
-  EXPECT_GT(drift_error, 0.1);
-  EXPECT_LT(corrected_error, 0.3 * drift_error);
-  EXPECT_LT(last_corrected, 0.07);
-  EXPECT_GT(correction.accepted(), 15u);
-  EXPECT_EQ(correction.integratedSweeps(), 30u);
+  // Distances along the rays (IntegratorConfig's default).
+  const Errors projective = fly(ic);
+  EXPECT_GT(projective.drift, 0.1);
+  EXPECT_LT(projective.corrected, 0.3 * projective.drift);
+  EXPECT_LT(projective.last, 0.07);
+  EXPECT_GT(projective.accepted, 15u);
+  EXPECT_EQ(projective.integrated, 30u);
+  EXPECT_LT(projective.corrected_across, 0.3 * projective.drift_across);
+  // Distances along the normals (the LiDAR tools' default): the flat side does
+  // not constrain the motion along itself (along the hull, up and down); the
+  // drift off it is removed, and the error halves.
+  IntegratorConfig lidar_config = IntegratorConfig::forLidar();
+  lidar_config.height_threshold = -100.0f;
+  const Errors normals = fly(lidar_config);
+  EXPECT_GT(normals.drift_across, 0.02);
+  EXPECT_LT(normals.corrected_across, 0.2 * normals.drift_across);
+  EXPECT_LT(normals.corrected, 0.6 * normals.drift);
+  EXPECT_GT(normals.accepted, 15u);
+  EXPECT_EQ(normals.integrated, 30u);
 
   // Without ICP the same call follows the odometry exactly.
   TsdfLayer plain(0.15f, 16);

@@ -14,6 +14,7 @@
 #include "hull_modelling/tsdf/integrator.h"
 #include "hull_modelling/tsdf/io.h"
 #include "hull_modelling/tsdf/layer.h"
+#include "hull_modelling/tsdf/mesher.h"
 #include "test_support.h"
 
 using namespace hull_modelling;
@@ -768,4 +769,204 @@ TEST(TsdfIntegrator, RaysUpdateExactlyTheVoxelsTheyCrossWithinTheBand) {
     }
     EXPECT_GE(updated, crossed);
   }
+}
+
+namespace {
+
+// An organized sweep (rows x columns, row-major) from a sensor at `origin` with
+// its x axis towards `target`: ray (r, c) at angles (a, b) of a square grid
+// within `half_angle` of the axis; NaN where the ray misses.
+struct GridSweep {
+  Eigen::Isometry3f world_T_sensor;
+  common::PointCloud sweep;
+};
+
+GridSweep gridSweep(const Vector3f& origin, const Vector3f& target, float half_angle, int n,
+                    const HitFunction& hit) {
+  const Scan axes = scanTowards(origin, target, 0.0f, 1.0f, hit);  // for the frame only
+  GridSweep g;
+  g.world_T_sensor = axes.world_T_sensor;
+  g.sweep.width = n;
+  g.sweep.height = n;
+  g.sweep.points.assign(static_cast<size_t>(n) * n,
+                        Vector3f::Constant(std::numeric_limits<float>::quiet_NaN()));
+  for (int r = 0; r < n; ++r) {
+    for (int c = 0; c < n; ++c) {
+      const float a = -half_angle + 2.0f * half_angle * c / (n - 1);
+      const float b = -half_angle + 2.0f * half_angle * r / (n - 1);
+      const Vector3f d_sensor = Vector3f(1.0f, std::tan(a), std::tan(b)).normalized();
+      const std::optional<float> t = hit(origin, g.world_T_sensor.linear() * d_sensor);
+      if (t) g.sweep.points[static_cast<size_t>(r) * n + c] = d_sensor * *t;
+    }
+  }
+  return g;
+}
+
+IntegrationStats integrateGrid(TsdfIntegrator* integrator, const GridSweep& g) {
+  const Eigen::Isometry3d pose = g.world_T_sensor.cast<double>();
+  return integrator->integrateSweep(g.sweep, [&](double) { return pose; });
+}
+
+IntegratorConfig normalConfig() {
+  IntegratorConfig config = testConfig();
+  config.normal_distance = true;
+  return config;
+}
+
+}  // namespace
+
+TEST(TsdfIntegratorNormals, ObliqueViewOfAPlaneIsExactUpToItsBorders) {
+  // One view at about 55 degrees of incidence: at the border of the footprint a
+  // voxel sees rays on one side only, and its projective distance is off.
+  const Plane plane{Vector3f(0.1f, 0.05f, 1.0f).normalized(), 0.123f};
+  const auto hit = [&](const Vector3f& o, const Vector3f& d) { return plane.hit(o, d); };
+  const GridSweep g =
+      gridSweep(Vector3f(0.0f, 0.0f, 2.0f), Vector3f(2.8f, 0.3f, 0.0f), 0.25f, 120, hit);
+  const SdfFunction truth = [&](const Vector3f& p) { return plane.sdf(p); };
+
+  TsdfLayer exact(0.1f, 8);
+  TsdfIntegrator normals(&exact, normalConfig());
+  const IntegrationStats s = integrateGrid(&normals, g);
+  EXPECT_EQ(s.integrated, g.sweep.countValid());
+  const CrossingStats with_normals = zeroCrossings(exact, truth);
+  EXPECT_GT(with_normals.count, 300u);
+  // Every crossing, the footprint's borders included: a plane is exact.
+  EXPECT_LT(with_normals.max_error, 0.01f * exact.voxelSize());
+
+  TsdfLayer projective(0.1f, 8);
+  TsdfIntegrator plain(&projective, testConfig());
+  integrateGrid(&plain, g);
+  const CrossingStats without = zeroCrossings(projective, truth);
+  EXPECT_GT(without.max_error, 0.2f * projective.voxelSize());
+}
+
+TEST(TsdfIntegratorNormals, WithoutGridNeighboursTheDistanceIsProjective) {
+  const Plane plane{Vector3f(0.0f, 0.3f, 1.0f).normalized(), 0.05f};
+  const auto hit = [&](const Vector3f& o, const Vector3f& d) { return plane.hit(o, d); };
+  const GridSweep g =
+      gridSweep(Vector3f(0.0f, 0.0f, 2.0f), Vector3f(1.0f, 0.2f, 0.0f), 0.3f, 60, hit);
+  TsdfLayer reference(0.1f, 8);
+  TsdfIntegrator plain(&reference, testConfig());
+  integrateGrid(&plain, g);
+
+  // The same points unorganized: no grid, no normals.
+  GridSweep flat = g;
+  flat.sweep.width = static_cast<uint32_t>(flat.sweep.size());
+  flat.sweep.height = 1;
+  TsdfLayer unorganized(0.1f, 8);
+  TsdfIntegrator a(&unorganized, normalConfig());
+  integrateGrid(&a, flat);
+  EXPECT_TRUE(sameLayers(reference, unorganized));
+
+  // Every other row and column lost: no point has a valid neighbour.
+  GridSweep sparse = g;
+  for (size_t i = 0; i < sparse.sweep.size(); ++i) {
+    const size_t r = i / sparse.sweep.width, c = i % sparse.sweep.width;
+    if (r % 2 == 1 || c % 2 == 1) sparse.sweep.points[i] = Vector3f::Zero();
+  }
+  TsdfLayer sparse_reference(0.1f, 8), sparse_normals(0.1f, 8);
+  TsdfIntegrator b(&sparse_reference, testConfig()), c(&sparse_normals, normalConfig());
+  integrateGrid(&b, sparse);
+  integrateGrid(&c, sparse);
+  EXPECT_GT(sparse_reference.blockCount(), 0u);
+  EXPECT_TRUE(sameLayers(sparse_reference, sparse_normals));
+  // With the neighbours the distances change.
+  TsdfLayer dense_normals(0.1f, 8);
+  TsdfIntegrator d(&dense_normals, normalConfig());
+  integrateGrid(&d, g);
+  EXPECT_FALSE(sameLayers(reference, dense_normals));
+}
+
+TEST(TsdfIntegrator, BandBehindTheSurfaceEndsAtBehindTruncation) {
+  TsdfLayer layer(0.1f, 8);
+  IntegratorConfig config = testConfig(1);
+  config.behind_truncation_voxels = 2.0f;  // 0.2 m; the drop-off starts at 0.1 m
+  config.normal_distance = true;
+  TsdfIntegrator integrator(&layer, config);
+  // A 3x3 grid on the plane x = 2.0 seen head-on: the centre ray runs through
+  // the voxel centres of row (y, z) = (0, 0); the others pass rows 2-3 away.
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+  pose.translation() = Eigen::Vector3d(0.05, 0.05, 0.05);
+  common::PointCloud grid;
+  grid.width = 3;
+  grid.height = 3;
+  for (int r = -1; r <= 1; ++r) {
+    for (int c = -1; c <= 1; ++c) grid.points.emplace_back(1.95f, 0.3f * c, 0.3f * r);
+  }
+  integrator.integrateSweep(grid, [&](double) { return pose; });
+  const double w = 1.0 / (1.95 * 1.95);
+  // In front the band is the truncation distance, 3.5 voxels.
+  const TsdfVoxel* front = layer.voxel(Index3(16, 0, 0));  // centre x = 1.65
+  ASSERT_NE(front, nullptr);
+  EXPECT_NEAR(front->distance, 0.35, 1e-6);
+  EXPECT_NEAR(front->weight, w, 1e-7);
+  // 0.05 m behind: full weight; 0.15 m: half of it; 0.25 m: outside the band.
+  const TsdfVoxel* v20 = layer.voxel(Index3(20, 0, 0));
+  const TsdfVoxel* v21 = layer.voxel(Index3(21, 0, 0));
+  const TsdfVoxel* v22 = layer.voxel(Index3(22, 0, 0));
+  ASSERT_TRUE(v20 != nullptr && v21 != nullptr && v22 != nullptr);
+  EXPECT_NEAR(v20->distance, -0.05, 1e-5);
+  EXPECT_NEAR(v20->weight, w, 1e-7);
+  EXPECT_NEAR(v21->distance, -0.15, 1e-5);
+  EXPECT_NEAR(v21->weight, 0.5 * w, 1e-6);
+  EXPECT_EQ(v22->weight, 0.0f);
+
+  // A projective distance (no grid, no normal) keeps the whole truncation
+  // behind the surface: 0.25 m behind, the drop-off from 0.1 m to 0.35 m leaves 0.4.
+  TsdfLayer projective(0.1f, 8);
+  TsdfIntegrator single(&projective, config);
+  single.integrate(pose.cast<float>(), {Vector3f(1.95f, 0.0f, 0.0f)});
+  const TsdfVoxel* p22 = projective.voxel(Index3(22, 0, 0));
+  ASSERT_NE(p22, nullptr);
+  EXPECT_NEAR(p22->distance, -0.25, 1e-5);
+  EXPECT_NEAR(p22->weight, 0.4 * w, 1e-6);
+
+  std::vector<IntegratorConfig> bad(4, testConfig());
+  bad[0].behind_truncation_voxels = -1.0f;
+  bad[1].normal_max_range_jump = 0.0f;
+  bad[2].normal_min_cos_incidence = 1.0f;
+  bad[3].normal_min_cos_incidence = std::numeric_limits<float>::quiet_NaN();
+  for (const IntegratorConfig& c : bad) {
+    EXPECT_THROW(TsdfIntegrator(&layer, c), std::invalid_argument);
+  }
+}
+
+TEST(TsdfIntegratorNormals, ThinSlabSeenFromBothSidesKeepsNoSpuriousSurface) {
+  // A 4 cm slab, thinner than the 10 cm voxels, seen from both sides. The rays
+  // of one side reach behind it into the voxels that the other side sees in
+  // front: with the full band behind the surface the two average to a surface
+  // far from the slab; a band of one voxel behind it leaves them free.
+  const Box slab{Vector3f(-0.02f, -1.5f, -1.5f), Vector3f(0.02f, 1.5f, 1.5f)};
+  const auto hit = [&](const Vector3f& o, const Vector3f& d) { return slab.hit(o, d); };
+  std::vector<GridSweep> views;
+  for (const float side : {-1.0f, 1.0f}) {
+    for (const Vector3f& offset :
+         {Vector3f(3.0f, 0.3f, 0.2f), Vector3f(2.5f, -0.8f, 0.6f), Vector3f(3.2f, 0.5f, -0.7f)}) {
+      const Vector3f origin(side * offset.x(), offset.y(), offset.z());
+      views.push_back(gridSweep(origin, Vector3f(0.0f, 0.0f, 0.0f), 0.3f, 100, hit));
+    }
+  }
+  // The largest distance of a mesh vertex from the slab, within its outline.
+  const auto farthest = [&](const IntegratorConfig& config) -> float {
+    TsdfLayer layer(0.1f, 8);
+    TsdfIntegrator integrator(&layer, config);
+    for (const GridSweep& g : views) integrateGrid(&integrator, g);
+    MesherConfig mc;
+    mc.colour_mode = MeshColourMode::kNone;
+    MeshIntegrator mesher(&layer, mc);
+    mesher.update(false);
+    const common::TriangleMesh mesh = mesher.combinedMesh();
+    EXPECT_GT(mesh.triangles.size(), 100u);
+    float worst = 0.0f;
+    for (const Vector3f& p : mesh.vertices.points) {
+      if (std::abs(p.y()) < 1.0f && std::abs(p.z()) < 1.0f) {
+        worst = std::max(worst, std::abs(slab.sdf(p)));
+      }
+    }
+    return worst;
+  };
+  IntegratorConfig thin = normalConfig();
+  thin.behind_truncation_voxels = 1.0f;
+  EXPECT_LT(farthest(thin), 0.06f);
+  EXPECT_GT(farthest(normalConfig()), 0.15f);
 }

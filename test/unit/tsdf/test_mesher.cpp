@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <functional>
+#include <limits>
 #include <map>
 #include <random>
 #include <set>
@@ -469,4 +470,66 @@ TEST(MesherIo, PlyRoundTripKeepsTheMesh) {
 
 TEST(MesherConfigTest, RejectsANullLayer) {
   EXPECT_THROW(MeshIntegrator(static_cast<TsdfLayer*>(nullptr)), std::invalid_argument);
+}
+
+TEST(MesherDiscontinuity, AJumpAcrossZeroIsSkippedAndARealCrossingKept) {
+  // For y < 0 a plane x = 0.0123 (slope 1); for y > 0 a jump from +0.3 m to
+  // -0.3 m at x = 0, as where the rays of two sides meet behind a thin part.
+  const float h = 0.1f;
+  const auto field = [](const Eigen::Vector3f& p) -> float {
+    if (p.y() < 0.0f) return p.x() - 0.0123f;
+    return p.x() < 0.0f ? 0.3f : -0.3f;
+  };
+  TsdfLayer layer(h, 8);
+  fillLayer(&layer, field, Eigen::Vector3f(-0.8f, -0.8f, -0.4f), Eigen::Vector3f(0.8f, 0.8f, 0.4f),
+            4.0f);
+  MesherConfig all;
+  all.colour_mode = MeshColourMode::kNone;
+  MesherConfig skipping = all;
+  skipping.max_crossing_jump_voxels = 2.0f;
+  MeshIntegrator plain(static_cast<const TsdfLayer*>(&layer), all);
+  MeshIntegrator filtered(static_cast<const TsdfLayer*>(&layer), skipping);
+  plain.update(false);
+  filtered.update(false);
+  const common::TriangleMesh a = plain.combinedMesh();
+  const common::TriangleMesh b = filtered.combinedMesh();
+
+  // Without the filter both crossings are meshed.
+  const auto count = [](const common::TriangleMesh& m, bool jump_side) {
+    size_t n = 0;
+    for (const auto& p : m.vertices.points) n += (p.y() > 0.0f) == jump_side;
+    return n;
+  };
+  EXPECT_GT(count(a, true), 50u);
+  EXPECT_GT(count(a, false), 50u);
+  // With it the jump is gone; the cubes of the plane away from the seam (whose
+  // edges across y = 0 join the two fields) stay exactly as they were.
+  EXPECT_EQ(count(b, true), 0u);
+  std::set<std::tuple<float, float, float>> kept, reference;
+  for (const auto& p : b.vertices.points) kept.emplace(p.x(), p.y(), p.z());
+  for (const auto& p : a.vertices.points) {
+    if (p.y() < -h) reference.emplace(p.x(), p.y(), p.z());
+  }
+  for (const auto& p : reference) EXPECT_EQ(kept.count(p), 1u);
+  for (const auto& p : b.vertices.points) EXPECT_NEAR(p.x(), 0.0123f, 1e-5f);
+
+  MesherConfig bad;
+  bad.max_crossing_jump_voxels = -1.0f;
+  EXPECT_THROW(MeshIntegrator(&layer, bad), std::invalid_argument);
+  bad.max_crossing_jump_voxels = std::numeric_limits<float>::quiet_NaN();
+  EXPECT_THROW(MeshIntegrator(static_cast<const TsdfLayer*>(&layer), bad), std::invalid_argument);
+}
+
+TEST(MesherDiscontinuity, ASteepButContinuousFieldIsKept) {
+  // A sphere of radius 1: every crossing changes by at most one voxel per voxel,
+  // so the filter at 1.5 voxels leaves the closed mesh as it was.
+  TsdfLayer layer(0.05f, 8);
+  fillLayer(&layer, sphereSdf, Eigen::Vector3f::Constant(-1.3f), Eigen::Vector3f::Constant(1.3f));
+  MesherConfig config;
+  config.max_crossing_jump_voxels = 1.5f;
+  MeshIntegrator filtered(static_cast<const TsdfLayer*>(&layer), config);
+  filtered.update(false);
+  MeshIntegrator plain(static_cast<const TsdfLayer*>(&layer));
+  plain.update(false);
+  expectSameMesh(filtered.combinedMesh(), plain.combinedMesh());
 }

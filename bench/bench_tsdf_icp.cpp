@@ -69,7 +69,7 @@ struct Pipeline {
 
   static tsdf::IntegratorConfig integratorConfig(double pad_height) {
     tsdf::IntegratorConfig c = tsdf::IntegratorConfig::forLidar();  // as offline_model
-    c.height_threshold = static_cast<float>(pad_height + 1.5);  // 1.5 m above the pad
+    c.height_threshold = static_cast<float>(pad_height + 1.5);      // 1.5 m above the pad
     return c;
   }
 

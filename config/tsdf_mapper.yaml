@@ -84,7 +84,10 @@ esdf_slice_height: 1.0           # m, z of ~esdf_slice in world_frame
 esdf_max_distance: 3.0           # m; distances are propagated this far from the surface
 esdf_min_weight: 0.0001          # TSDF voxels with less weight are unknown
 esdf_fixed_band_voxels: 1.0      # |TSDF| within this many voxels is taken as exact
-esdf_site_tolerance_voxels: 0.1  # a band value that moved less than this (voxels) is kept
+esdf_site_tolerance_voxels: 0.0  # a band value that moved less than this (voxels) is kept;
+                                 # 0: the incremental ESDF equals a full recomputation exactly
+esdf_full_update_fraction: 0.5   # an update that would re-read more than this fraction of the
+                                 # TSDF blocks recomputes the whole ESDF (same field); >= 1: never
 
 # --- refinement of the mesh written by ~save_mesh (RefineConfig; the options of
 # refine_mesh, prefixed refine_)

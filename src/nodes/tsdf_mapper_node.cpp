@@ -203,6 +203,7 @@ NodeConfig readConfig(const ros::NodeHandle& nh) {
   nh.param("esdf_min_weight", e.min_weight, e.min_weight);
   nh.param("esdf_fixed_band_voxels", e.fixed_band_voxels, e.fixed_band_voxels);
   nh.param("esdf_site_tolerance_voxels", e.site_tolerance_voxels, e.site_tolerance_voxels);
+  nh.param("esdf_full_update_fraction", e.full_update_fraction, e.full_update_fraction);
 
   // The options of refine_mesh, prefixed refine_.
   mesh::RefineConfig& r = c.refine;

@@ -5,8 +5,6 @@
 #include <cstddef>
 #include <stdexcept>
 #include <string>
-#include <tuple>
-#include <unordered_set>
 #include <utility>
 
 namespace hull_modelling {
@@ -53,38 +51,18 @@ struct VoxelRef {
   EsdfVoxel& voxel() const { return block->voxels()[index]; }
 };
 
-Index3 localOf(uint32_t index, int n) {
-  const int i = static_cast<int>(index);
-  return Index3(i % n, (i / n) % n, i / (n * n));
-}
-
-// The voxel at `local` (each coordinate in [-n, 2n)) relative to `block`, through
-// the block's neighbour links; block == nullptr when it is not allocated.
-VoxelRef near(EsdfBlock* block, const Index3& local, int n) {
-  Index3 l = local;
-  int o[3];
-  for (int k = 0; k < 3; ++k) {
-    o[k] = l[k] < 0 ? -1 : (l[k] >= n ? 1 : 0);
-    l[k] -= o[k] * n;
-  }
-  VoxelRef r;
-  r.block = block->neighbour(o[0], o[1], o[2]);
-  if (r.block != nullptr) r.index = static_cast<uint32_t>(r.block->linear(l));
-  return r;
-}
-
-// Entries ordered by distance in buckets (an approximate Dijkstra order; a
-// voxel reached again with a smaller distance is simply pushed again). Within a
-// bucket the entries go in block and voxel order, which keeps the neighbours
-// read in the cache.
+// Entries ordered by distance in buckets of a fraction of a voxel, in memory
+// order within a bucket: an approximate Dijkstra order. The order decides only
+// how often a voxel is visited, not the result (see Propagation).
 class BucketQueue {
  public:
   BucketQueue(float max_key, float width)
-      : width_(width), buckets_(static_cast<size_t>(std::ceil(max_key / width)) + 1) {}
+      : inverse_width_(1.0f / width),
+        buckets_(static_cast<size_t>(std::ceil(max_key / width)) + 1) {}
 
   void push(const VoxelRef& v, float key) {
     const size_t b =
-        std::min(static_cast<size_t>(std::max(key, 0.0f) / width_), buckets_.size() - 1);
+        std::min(static_cast<size_t>(std::max(key, 0.0f) * inverse_width_), buckets_.size() - 1);
     buckets_[b].entries.push_back({v, key});
     current_ = std::min(current_, b);
     ++size_;
@@ -99,12 +77,11 @@ class BucketQueue {
     }
     Bucket& bucket = buckets_[current_];
     if (bucket.head == bucket.sorted) {
+      // In memory order, which keeps the neighbours read in the cache.
       std::sort(bucket.entries.begin() + static_cast<std::ptrdiff_t>(bucket.head),
                 bucket.entries.end(), [](const Entry& a, const Entry& b) -> bool {
-                  const Index3& x = a.first.block->index();
-                  const Index3& y = b.first.block->index();
-                  return std::make_tuple(x.z(), x.y(), x.x(), a.first.index) <
-                         std::make_tuple(y.z(), y.y(), y.x(), b.first.index);
+                  return a.first.block != b.first.block ? a.first.block < b.first.block
+                                                        : a.first.index < b.first.index;
                 });
       bucket.sorted = bucket.entries.size();
     }
@@ -122,25 +99,304 @@ class BucketQueue {
     size_t head = 0;
     size_t sorted = 0;  ///< entries before this are in order
   };
-  float width_;
+  float inverse_width_;
   std::vector<Bucket> buckets_;
   size_t current_ = 0;
   size_t size_ = 0;
 };
 
-// The blocks within Chebyshev distance r of `seeds` (separable dilation).
-std::unordered_set<Index3, Index3Hash> dilate(const std::vector<Index3>& seeds, int r) {
-  std::unordered_set<Index3, Index3Hash> set(seeds.begin(), seeds.end());
-  for (int axis = 0; axis < 3; ++axis) {
-    std::vector<Index3> current(set.begin(), set.end());
-    for (const Index3& b : current) {
-      for (int d = -r; d <= r; ++d) {
-        if (d != 0) set.insert(b + Index3::Unit(axis) * d);
+// The state a voxel can take: its distance and where it comes from.
+struct State {
+  float distance = 0.0f;
+  float site_distance = 0.0f;
+  Offset parent = Offset::Zero();
+  bool has_parent = false;
+};
+
+bool lexicographicLess(const Offset& a, const Offset& b) {
+  if (a.x() != b.x()) return a.x() < b.x();
+  if (a.y() != b.y()) return a.y() < b.y();
+  return a.z() < b.z();
+}
+
+// The propagation of the sites to the known voxels of their sign.
+//
+// The field it converges to is unique, whatever the order of the work: a site
+// holds its TSDF value; every other known voxel w holds the least candidate,
+// ordered by (distance, offset to the site), over its 26 neighbours u of the same
+// sign with a site: the distance |c_w - c_s| + |d_s| through u's site s, taken
+// only when it is larger than u's own distance (w lies farther from s than u;
+// chains of parents run strictly outward, so they cannot loop) and below
+// max_distance; none: no parent and +-max_distance. Two states that both satisfy
+// this everywhere are equal (compare them from the smallest distance at which
+// they differ up), so an incremental update that ends with every voxel
+// consistent with its neighbours gives what a full recomputation gives, to the
+// bit.
+//
+// Work: a voxel whose state changes is queued and, when popped, offers its
+// candidate to its neighbours (push). A neighbour that held a state taken from
+// its former state (same site, same site distance, farther out) takes the new
+// one's candidate at once when that is better, else it is marked dirty and, when
+// popped, takes the least candidate of its neighbours anew (pull), which may
+// raise it. A voxel's flag `shared` says that a neighbour may have taken its
+// current state, `pushed` that it has offered it to them.
+class Propagation {
+ public:
+  Propagation(int n, float h, float max_distance, EsdfUpdateStats* stats)
+      : n_(n), h_(h), max_distance_(max_distance), stats_(stats), queue_(max_distance, 0.1f * h) {
+    const std::vector<Index3>& offsets = neighbourOffsets();
+    for (size_t k = 0; k < offsets.size(); ++k) {
+      offsets_[k] = offsets[k].cast<int16_t>();
+      steps_[k] = (offsets[k].z() * n + offsets[k].y()) * n + offsets[k].x();
+    }
+    const int64_t reach = static_cast<int64_t>(std::ceil(max_distance / h)) + 2;
+    if (3 * reach * reach < (int64_t{1} << 20)) {
+      for (int64_t k = 0; k <= 3 * reach * reach; ++k) {
+        lengths_.push_back(h * std::sqrt(static_cast<float>(k)));
       }
     }
   }
-  return set;
-}
+
+  // Changes the knowledge, band or sign of `ref`: a site with TSDF value d, a
+  // known voxel of d's sign to be evaluated from its neighbours (when
+  // `evaluate`; in a full update its neighbours offer it their candidates), or
+  // unknown.
+  void reset(const VoxelRef& ref, bool observed, bool fixed, float d, bool evaluate) {
+    State s;
+    if (fixed) {
+      s.distance = d;
+      s.site_distance = std::abs(d);
+      s.has_parent = true;
+    } else if (observed) {
+      s.distance = d < 0.0f ? -max_distance_ : max_distance_;
+    }
+    assign(ref, s, d < 0.0f, nullptr);
+    EsdfVoxel& v = ref.voxel();
+    v.observed = observed;
+    v.fixed = fixed;
+    drain();
+    if (observed && !fixed && evaluate) markDirty(ref, 0.0f);
+  }
+
+  void run() {
+    VoxelRef ref;
+    float key = 0.0f;
+    VoxelRef nbs[26];
+    while (queue_.pop(&ref, &key)) {
+      EsdfVoxel& v = ref.voxel();
+      if (v.dirty) {
+        v.dirty = false;
+        ++stats_->pulls;
+        gather(ref, nbs);
+        const State s = pull(ref, nbs);
+        if (s.has_parent != v.has_parent || s.distance != v.distance ||
+            s.site_distance != v.site_distance || s.parent != v.parent) {
+          assign(ref, s, negative(v), nbs);
+          drain();
+          if (v.has_parent && !v.pushed && !v.dirty) push(ref, nbs);
+        } else if (v.has_parent && !v.pushed) {
+          push(ref, nbs);
+        }
+        continue;
+      }
+      if (!v.observed || !v.has_parent || v.pushed || key != std::abs(v.distance)) continue;
+      gather(ref, nbs);
+      push(ref, nbs);
+    }
+  }
+
+ private:
+  float length(const Offset& o) const {
+    const int64_t k = int64_t{o.x()} * o.x() + int64_t{o.y()} * o.y() + int64_t{o.z()} * o.z();
+    return k < static_cast<int64_t>(lengths_.size()) ? lengths_[static_cast<size_t>(k)]
+                                                     : h_ * std::sqrt(static_cast<float>(k));
+  }
+
+  // The 26 neighbours of `ref` in the order of offsets_ (block nullptr where
+  // there is no block).
+  void gather(const VoxelRef& ref, VoxelRef* out) const {
+    const int i = static_cast<int>(ref.index);
+    const int n = n_;
+    const int x = i % n, y = (i / n) % n, z = i / (n * n);
+    if (x > 0 && y > 0 && z > 0 && x < n - 1 && y < n - 1 && z < n - 1) {
+      for (int k = 0; k < 26; ++k)
+        out[k] = VoxelRef{ref.block, static_cast<uint32_t>(i + steps_[k])};
+      return;
+    }
+    // Per axis and step -1, 0, 1: the block offset and the local coordinate.
+    int block_step[3][3], local[3][3];
+    const int c[3] = {x, y, z};
+    for (int a = 0; a < 3; ++a) {
+      for (int d = -1; d <= 1; ++d) {
+        const int l = c[a] + d;
+        block_step[a][d + 1] = l < 0 ? -1 : (l >= n ? 1 : 0);
+        local[a][d + 1] = l - block_step[a][d + 1] * n;
+      }
+    }
+    for (int k = 0; k < 26; ++k) {
+      const int dx = offsets_[k].x() + 1, dy = offsets_[k].y() + 1, dz = offsets_[k].z() + 1;
+      EsdfBlock* b = ref.block->neighbour(block_step[0][dx], block_step[1][dy], block_step[2][dz]);
+      out[k].block = b;
+      out[k].index = static_cast<uint32_t>((local[2][dz] * n + local[1][dy]) * n + local[0][dx]);
+    }
+  }
+
+  // (candidate, offset) comes before the state of w.
+  static bool better(float candidate, const Offset& offset, const EsdfVoxel& w) {
+    const float dw = std::abs(w.distance);
+    return candidate < dw || (candidate == dw && lexicographicLess(offset, w.parent));
+  }
+
+  // Writes s into `ref` and queues it; the neighbours that took its former state
+  // (nbs: the neighbours, or nullptr) are marked dirty or handed s's candidate
+  // when it is better (next_negative: the sign that goes with s).
+  void assign(const VoxelRef& ref, const State& s, bool next_negative, const VoxelRef* nbs) {
+    EsdfVoxel& v = ref.voxel();
+    bool handing = false;
+    if (v.shared && v.has_parent) {
+      VoxelRef own[26];
+      if (nbs == nullptr) {
+        gather(ref, own);
+        nbs = own;
+      }
+      handing = release(ref, nbs, s, next_negative);
+    }
+    // The same site farther away offers every neighbour only more than the
+    // former state did, which they had been offered: nothing to push.
+    const bool offered = v.pushed && v.has_parent && s.has_parent && s.parent == v.parent &&
+                         s.site_distance >= v.site_distance && next_negative == negative(v);
+    v.distance = s.distance;
+    v.site_distance = s.site_distance;
+    v.parent = s.parent;
+    v.has_parent = s.has_parent;
+    v.shared = handing;
+    v.pushed = offered;
+    v.dirty = false;
+    if (v.has_parent && !offered) queue_.push(ref, std::abs(s.distance));
+  }
+
+  // Neighbours handed a better state take it now (and hand theirs on), before
+  // anything else changes.
+  void drain() {
+    while (!handed_.empty()) {
+      const auto [nb, next] = handed_.back();
+      handed_.pop_back();
+      const EsdfVoxel& w = nb.voxel();
+      if (w.dirty || (w.has_parent && !better(std::abs(next.distance), next.parent, w))) continue;
+      assign(nb, next, negative(w), nullptr);
+    }
+  }
+
+  void markDirty(const VoxelRef& ref, float key) {
+    ref.voxel().dirty = true;
+    queue_.push(ref, key);
+  }
+
+  // Marks dirty the neighbours whose state is the one `ref` offers them now,
+  // or, when its next state `next` (sign next_negative) offers them a better
+  // one, hands them that (true when it did).
+  bool release(const VoxelRef& ref, const VoxelRef* nbs, const State& next, bool next_negative) {
+    const EsdfVoxel& u = ref.voxel();
+    const bool neg = negative(u);
+    const float du = std::abs(u.distance);
+    const bool offers = next.has_parent && next_negative == neg;
+    const float next_du = std::abs(next.distance);
+    bool handed = false;
+    for (int k = 0; k < 26; ++k) {
+      if (nbs[k].block == nullptr) continue;
+      EsdfVoxel& w = nbs[k].voxel();
+      if (!w.observed || w.fixed || !w.has_parent || w.dirty || negative(w) != neg) continue;
+      if (w.site_distance != u.site_distance || w.parent != u.parent - offsets_[k]) continue;
+      const float dw = std::abs(w.distance);
+      if (!(dw > du)) continue;
+      if (offers) {
+        const Offset offset = next.parent - offsets_[k];
+        const float candidate = length(offset) + next.site_distance;
+        if (candidate > next_du && candidate < max_distance_ && better(candidate, offset, w)) {
+          State s;
+          s.distance = neg ? -candidate : candidate;
+          s.site_distance = next.site_distance;
+          s.parent = offset;
+          s.has_parent = true;
+          handed_.emplace_back(nbs[k], s);
+          handed = true;
+          continue;
+        }
+      }
+      ++stats_->raised_voxels;
+      markDirty(nbs[k], dw);
+    }
+    return handed;
+  }
+
+  // Offers the state of `ref` to its neighbours nbs.
+  void push(const VoxelRef& ref, const VoxelRef* nbs) {
+    EsdfVoxel& u = ref.voxel();
+    u.shared = true;
+    u.pushed = true;
+    ++stats_->pops;
+    const bool neg = negative(u);
+    const float du = std::abs(u.distance);
+    for (int k = 0; k < 26; ++k) {
+      if (nbs[k].block == nullptr) continue;
+      EsdfVoxel& w = nbs[k].voxel();
+      if (!w.observed || w.fixed || w.dirty || negative(w) != neg) continue;
+      const Offset offset = u.parent - offsets_[k];
+      const float candidate = length(offset) + u.site_distance;
+      if (!(candidate > du) || candidate >= max_distance_) continue;
+      if (w.has_parent && !better(candidate, offset, w)) continue;
+      State s;
+      s.distance = neg ? -candidate : candidate;
+      s.site_distance = u.site_distance;
+      s.parent = offset;
+      s.has_parent = true;
+      assign(nbs[k], s, neg, nullptr);
+      drain();
+    }
+  }
+
+  // The least candidate of the neighbours nbs of `ref` (a known voxel off the
+  // band).
+  State pull(const VoxelRef& ref, const VoxelRef* nbs) {
+    const EsdfVoxel& w = ref.voxel();
+    const bool neg = negative(w);
+    State best;
+    best.distance = neg ? -max_distance_ : max_distance_;
+    float best_distance = max_distance_;
+    int from = -1;
+    for (int k = 0; k < 26; ++k) {
+      if (nbs[k].block == nullptr) continue;
+      const EsdfVoxel& u = nbs[k].voxel();
+      if (!u.observed || !u.has_parent || negative(u) != neg) continue;
+      const Offset offset = u.parent + offsets_[k];
+      const float candidate = length(offset) + u.site_distance;
+      if (!(candidate > std::abs(u.distance)) || candidate >= max_distance_) continue;
+      if (best.has_parent &&
+          (candidate > best_distance ||
+           (candidate == best_distance && !lexicographicLess(offset, best.parent)))) {
+        continue;
+      }
+      best.distance = neg ? -candidate : candidate;
+      best.site_distance = u.site_distance;
+      best.parent = offset;
+      best.has_parent = true;
+      best_distance = candidate;
+      from = k;
+    }
+    if (from >= 0) nbs[from].voxel().shared = true;
+    return best;
+  }
+
+  int n_;
+  float h_;
+  float max_distance_;
+  EsdfUpdateStats* stats_;
+  BucketQueue queue_;
+  Offset offsets_[26];
+  int steps_[26];
+  std::vector<float> lengths_;
+  std::vector<std::pair<VoxelRef, State>> handed_;
+};
 
 }  // namespace
 
@@ -350,6 +606,9 @@ EsdfIntegrator::EsdfIntegrator(TsdfLayer* tsdf, EsdfLayer* esdf, const EsdfConfi
     throw std::invalid_argument(
         "ESDF integrator: site_tolerance_voxels must be finite and non-negative");
   }
+  if (!(config.full_update_fraction >= 0.0f) || std::isnan(config.full_update_fraction)) {
+    throw std::invalid_argument("ESDF integrator: full_update_fraction must be non-negative");
+  }
 }
 
 void EsdfIntegrator::clear() {
@@ -359,41 +618,45 @@ void EsdfIntegrator::clear() {
 
 EsdfUpdateStats EsdfIntegrator::updateFromTsdf(bool only_updated_blocks) {
   EsdfUpdateStats stats;
-  const bool full = !only_updated_blocks || full_pending_;
-  const int n = esdf_->voxelsPerSide();
-  const float h = esdf_->voxelSize();
-  const float band = config_.fixed_band_voxels * h;
-  const float tolerance = config_.site_tolerance_voxels * h;
-  const float max_distance = config_.max_distance;
-  const std::vector<Index3>& neighbours = neighbourOffsets();
+  bool full = !only_updated_blocks || full_pending_;
+  const float band = config_.fixed_band_voxels * esdf_->voxelSize();
+  const float tolerance = config_.site_tolerance_voxels * esdf_->voxelSize();
 
   std::vector<Index3> changed;
-  if (full) {
-    esdf_->clear();
-    changed = tsdf_->blockIndices();
-  } else {
+  if (!full) {
     changed = tsdf_->updatedBlocks(kEsdf);
     for (const Index3& b : esdf_->blockIndices()) {
       if (tsdf_->block(b) == nullptr) changed.push_back(b);  // gone from the TSDF
     }
+    full = static_cast<double>(changed.size()) >
+           static_cast<double>(config_.full_update_fraction) * tsdf_->blockCount();
+  }
+  if (full) {
+    esdf_->clear();
+    changed = tsdf_->blockIndices();
   }
   std::sort(changed.begin(), changed.end(), lexicographic);
   stats.tsdf_blocks = changed.size();
 
-  BucketQueue queue(max_distance, 0.5f * h);
-  std::vector<VoxelRef> reset;  // known voxels that lost their distance
-  std::vector<Index3> site_blocks, gone;
-
-  // New band, sign and knowledge of the changed voxels. Sites are queued; the
-  // other known voxels that changed start again from max_distance.
+  // Blocks first, so that every voxel sees its neighbours.
+  std::vector<std::pair<const Block*, EsdfBlock*>> blocks;
+  blocks.reserve(changed.size());
+  std::vector<Index3> gone;
   for (const Index3& b : changed) {
     const Block* tsdf_block = tsdf_->block(b);
     EsdfBlock* block = tsdf_block != nullptr ? &esdf_->allocateBlock(b) : esdf_->block(b);
     if (block == nullptr) continue;
     if (tsdf_block == nullptr) gone.push_back(b);
-    bool site_changed = false;
+    blocks.emplace_back(tsdf_block, block);
+  }
+
+  // New band, sign and knowledge of the changed voxels: sites are queued, the
+  // other known voxels that changed are evaluated from their neighbours, and the
+  // voxels that took their state from a changed one follow.
+  Propagation propagation(esdf_->voxelsPerSide(), esdf_->voxelSize(), config_.max_distance, &stats);
+  for (const auto& [tsdf_block, block] : blocks) {
     for (uint32_t i = 0; i < block->voxels().size(); ++i) {
-      EsdfVoxel& v = block->voxels()[i];
+      const EsdfVoxel& v = block->voxels()[i];
       bool observed = false, fixed = false;
       float d = 0.0f;
       if (tsdf_block != nullptr) {
@@ -409,125 +672,10 @@ EsdfUpdateStats EsdfIntegrator::updateFromTsdf(bool only_updated_blocks) {
         }
       }
       ++stats.changed_voxels;
-      site_changed = site_changed || v.fixed;
-      v.observed = observed;
-      v.fixed = fixed;
-      v.parent.setZero();
-      if (fixed) {
-        v.distance = d;
-        v.site_distance = std::abs(d);
-        v.has_parent = true;
-        queue.push({block, i}, v.site_distance);
-      } else {
-        v.distance = observed ? (d < 0.0f ? -max_distance : max_distance) : 0.0f;
-        v.has_parent = false;
-        if (observed) reset.push_back({block, i});
-      }
-    }
-    if (site_changed) site_blocks.push_back(b);
-  }
-
-  // Raise: every voxel whose parent site changed or vanished is reset. A parent
-  // lies within max_distance, so within r blocks of its child.
-  if (!full && !site_blocks.empty()) {
-    const int r = static_cast<int>(std::ceil(max_distance / (h * n)));
-    const std::unordered_set<Index3, Index3Hash> near_set = dilate(site_blocks, r);
-    std::vector<Index3> region;
-    for (const Index3& b : near_set) {
-      if (esdf_->block(b) != nullptr) region.push_back(b);
-    }
-    std::sort(region.begin(), region.end(), lexicographic);
-    for (const Index3& b : region) {
-      EsdfBlock* block = esdf_->block(b);
-      for (uint32_t i = 0; i < block->voxels().size(); ++i) {
-        EsdfVoxel& v = block->voxels()[i];
-        if (!v.observed || v.fixed || !v.has_parent) continue;
-        const Index3 p = localOf(i, n) + v.parent.cast<int>();
-        const EsdfVoxel* site = nullptr;
-        if ((p.array() >= -n).all() && (p.array() < 2 * n).all()) {
-          const VoxelRef ref = near(block, p, n);
-          if (ref.block != nullptr) site = &ref.voxel();
-        } else {
-          site = esdf_->voxel(b * n + p);
-        }
-        if (site != nullptr && site->observed && site->fixed && negative(*site) == negative(v) &&
-            std::abs(site->distance) == v.site_distance) {
-          continue;
-        }
-        v.distance = negative(v) ? -max_distance : max_distance;
-        v.has_parent = false;
-        v.parent.setZero();
-        reset.push_back({block, i});
-        ++stats.raised_voxels;
-      }
+      propagation.reset({block, i}, observed, fixed, d, !full);
     }
   }
-
-  // The valid voxels around the reset ones carry their sites into them. (In a
-  // full update every valid voxel is a site, already queued.)
-  if (!full) {
-    for (const VoxelRef& ref : reset) {
-      const Index3 local = localOf(ref.index, n);
-      const bool neg = negative(ref.voxel());
-      for (const Index3& o : neighbours) {
-        const VoxelRef nb = near(ref.block, local + o, n);
-        if (nb.block == nullptr) continue;
-        EsdfVoxel& w = nb.voxel();
-        if (!w.observed || !w.has_parent || w.queued || negative(w) != neg) continue;
-        w.queued = 1;
-        queue.push(nb, std::abs(w.distance));
-      }
-    }
-  }
-
-  // Lower: the wavefront from the queued voxels; each neighbour of the same sign
-  // takes the popped voxel's site when that is closer than its own.
-  // Linear index steps to the neighbours inside a block, and h * sqrt(k) for the
-  // squared offsets k up to max_distance (and a voxel beyond).
-  std::vector<int> steps;
-  for (const Index3& o : neighbours) steps.push_back((o.z() * n + o.y()) * n + o.x());
-  const int64_t reach = static_cast<int64_t>(std::ceil(max_distance / h)) + 2;
-  std::vector<float> lengths;
-  if (3 * reach * reach < (int64_t{1} << 20)) {
-    for (int64_t k = 0; k <= 3 * reach * reach; ++k) {
-      lengths.push_back(h * std::sqrt(static_cast<float>(k)));
-    }
-  }
-  const auto length = [&](const Offset& o) -> float {
-    const int64_t k = int64_t{o.x()} * o.x() + int64_t{o.y()} * o.y() + int64_t{o.z()} * o.z();
-    return k < static_cast<int64_t>(lengths.size()) ? lengths[static_cast<size_t>(k)]
-                                                    : h * std::sqrt(static_cast<float>(k));
-  };
-
-  VoxelRef ref;
-  float key = 0.0f;
-  while (queue.pop(&ref, &key)) {
-    EsdfVoxel& u = ref.voxel();
-    u.queued = 0;
-    if (!u.observed || !u.has_parent || std::abs(u.distance) < key) continue;  // stale
-    ++stats.pops;
-    const bool neg = negative(u);
-    const Index3 local = localOf(ref.index, n);
-    const bool inside = (local.array() > 0).all() && (local.array() < n - 1).all();
-    for (size_t k = 0; k < neighbours.size(); ++k) {
-      const Index3& o = neighbours[k];
-      const VoxelRef nb =
-          inside
-              ? VoxelRef{ref.block, static_cast<uint32_t>(static_cast<int>(ref.index) + steps[k])}
-              : near(ref.block, local + o, n);
-      if (nb.block == nullptr) continue;
-      EsdfVoxel& w = nb.voxel();
-      if (!w.observed || w.fixed || negative(w) != neg) continue;
-      const Offset offset = u.parent - o.cast<int16_t>();
-      const float candidate = length(offset) + u.site_distance;
-      if (candidate >= max_distance || candidate >= std::abs(w.distance)) continue;
-      w.distance = neg ? -candidate : candidate;
-      w.site_distance = u.site_distance;
-      w.parent = offset;
-      w.has_parent = true;
-      queue.push(nb, candidate);
-    }
-  }
+  propagation.run();
 
   for (const Index3& b : gone) esdf_->removeBlock(b);
   if (full) {

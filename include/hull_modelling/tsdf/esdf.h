@@ -5,28 +5,38 @@
 // The ESDF has the TSDF's voxels and blocks (same voxel size and block size, an
 // ESDF block for every TSDF block). A voxel is known (`observed`) when its TSDF
 // voxel has a weight > 0 and >= `min_weight`; unknown space stays unknown and
-// distances are never propagated through it. The sign is the TSDF's (negative inside / behind
-// the surface).
+// distances are never propagated through it. The sign is the TSDF's (negative
+// inside / behind the surface).
 //
 // - Band: where |tsdf| <= fixed_band_voxels * voxel size the TSDF value is taken
 //   as the exact distance. Every such voxel is a "site".
-// - Elsewhere a voxel takes the distance to its closest site of the same sign
+// - Elsewhere a voxel takes the distance to a close site of the same sign
 //   (parent tracking, as FIESTA, Han et al. 2019): d = |c - c_site| + |d_site|
-//   with c the voxel centres, found by a Dijkstra-like wavefront over the 26
-//   neighbours through known voxels of the same sign, up to max_distance; known
-//   voxels farther from any site hold +-max_distance and no parent.
+//   with c the voxel centres, handed on over the 26 neighbours through known
+//   voxels of the same sign, up to max_distance; known voxels farther from any
+//   site hold +-max_distance and no parent. Exactly: each such voxel holds the
+//   least, by (distance, offset to the site), of the distances its neighbours
+//   offer through their own sites, where a neighbour offers its site only to
+//   voxels farther from that site than itself (chains of parents run strictly
+//   outward from their site). That field is unique: it does not depend on the
+//   order in which the wavefront visits the voxels.
 // - Incremental (raise and lower wavefronts, as Voxblox, Oleynikova et al. 2017):
-//   only the TSDF blocks flagged for kEsdf since the last update are re-read.
-//   Voxels whose site changed or vanished are reset (raise), then the wavefront
-//   restarts from the changed sites and the valid voxels around the reset ones
-//   (lower). The result equals a full recomputation up to which of two nearly
-//   equally close sites a voxel inherits and which paths of known voxels of one
-//   sign exist (in the tests under 0.1 % of the voxels differ, by less than 0.05
-//   voxels; on the simulated hull survey with carving, bench_esdf, 0.3 to 0.4 %
-//   of the known voxels differ by more than 0.1 voxels, most of them by less
-//   than a voxel, and single voxels by up to max_distance, e.g. where the
-//   wavefront once reached them through voxels that have since changed sign),
-//   besides the lag that site_tolerance_voxels allows.
+//   only the TSDF blocks flagged for kEsdf since the last update are re-read;
+//   sites that changed are queued, voxels that became known or changed sign are
+//   evaluated from their neighbours, and every voxel that held a state taken
+//   from a voxel that changed is re-evaluated too (which raises it where its
+//   site or the path to it went), across block borders. The wavefront runs until
+//   every voxel agrees with its neighbours, so the result is that unique field:
+//   the full recomputation's, to the bit (tests and bench_esdf compare them
+//   voxel by voxel: distance, parent, band and knowledge). With
+//   site_tolerance_voxels > 0 (default 0) a band value that moved by less than
+//   that keeps its old value, and the result is the full recomputation of the
+//   TSDF with those kept band values; it then differs from the recomputation of
+//   the TSDF as it is by the lag, which a change of site can carry far (on the
+//   simulated hull survey at 0.15 m with 0.1 voxels: 0.1 % of the known voxels by
+//   more than 0.1 voxels, single ones by up to half of max_distance).
+//   An update that would re-read more than full_update_fraction of the blocks
+//   recomputes everything instead, which gives the same field.
 //
 // Accuracy, for a TSDF exact within the band (h the voxel size, D the true
 // distance): a propagated |d| is the length of a path to the surface, so it is
@@ -37,9 +47,11 @@
 // surfaces. The band itself carries the TSDF's own error (projective distances
 // overestimate at oblique incidence) and, incrementally, up to
 // site_tolerance_voxels of lag behind it. Trilinear queries stay within 0.3 h on the
-// sphere. Propagation goes only through known voxels: with carving off the TSDF,
-// and so the ESDF, is known only within the truncation distance of the surface;
-// enable the integrator's `carve_free_space` for an ESDF of the free space.
+// sphere. Propagation goes only through known voxels, outward from each site: a
+// voxel whose closest site can be reached only around unknown or opposite-sign
+// voxels takes a farther site or none. With carving off the TSDF, and so the
+// ESDF, is known only within the truncation distance of the surface; enable the
+// integrator's `carve_free_space` for an ESDF of the free space.
 
 #include <cstddef>
 #include <cstdint>
@@ -67,12 +79,25 @@ struct EsdfConfig {
   float fixed_band_voxels = 1.0f;
   /// A band value that moved by at most this (in voxels) since the ESDF took it
   /// is kept, so the voxels that inherit it need no update (re-integration moves
-  /// band values by little, often; the default is well below the propagation
-  /// error and saves about a third of an update); 0 follows every change.
-  float site_tolerance_voxels = 0.1f;
+  /// band values by little, often). 0 follows every change: the incremental
+  /// ESDF is then the full recomputation's exactly; 0.1 saves about a third of
+  /// an incremental update at the price of the lag described above.
+  float site_tolerance_voxels = 0.0f;
+  /// An incremental update that would re-read more than this fraction of the
+  /// TSDF blocks recomputes the whole ESDF instead: the same field (see above),
+  /// with less work when most of the map changed. >= 1: always incremental.
+  float full_update_fraction = 0.5f;
 };
 
 struct EsdfVoxel {
+  EsdfVoxel()
+      : observed(false),
+        fixed(false),
+        has_parent(false),
+        shared(false),
+        pushed(false),
+        dirty(false) {}
+
   /// Signed distance to the surface, m (negative inside / behind); meaningful
   /// only when observed.
   float distance = 0.0f;
@@ -80,10 +105,13 @@ struct EsdfVoxel {
   float site_distance = 0.0f;
   /// Offset from this voxel to its parent site, voxels; zero for a site.
   Eigen::Matrix<int16_t, 3, 1> parent = Eigen::Matrix<int16_t, 3, 1>::Zero();
-  bool observed = false;    ///< the TSDF voxel has a weight > 0 and >= min_weight
-  bool fixed = false;       ///< in the band: distance is the TSDF's
-  bool has_parent = false;  ///< false: no site within max_distance (or unknown)
-  uint8_t queued = 0;       ///< propagation bookkeeping
+  bool observed : 1;    ///< the TSDF voxel has a weight > 0 and >= min_weight
+  bool fixed : 1;       ///< in the band: distance is the TSDF's
+  bool has_parent : 1;  ///< false: no site within max_distance (or unknown)
+  // Propagation bookkeeping.
+  bool shared : 1;  ///< a neighbour may hold a state taken from this one
+  bool pushed : 1;  ///< the state has been offered to the neighbours
+  bool dirty : 1;   ///< to be evaluated again from the neighbours
 };
 
 class EsdfBlock {
@@ -165,10 +193,12 @@ class EsdfLayer {
 };
 
 struct EsdfUpdateStats {
-  size_t tsdf_blocks = 0;     ///< TSDF blocks read
+  size_t tsdf_blocks = 0;     ///< TSDF blocks read (all of them in a full update)
   size_t changed_voxels = 0;  ///< voxels whose band, sign or knowledge changed
-  size_t raised_voxels = 0;   ///< voxels reset because their site changed
-  size_t pops = 0;            ///< wavefront steps
+  /// Voxels re-evaluated because the voxel they took their site from changed.
+  size_t raised_voxels = 0;
+  size_t pops = 0;   ///< wavefront steps: voxels that offered their distance to the neighbours
+  size_t pulls = 0;  ///< voxels that took the least candidate of their neighbours anew
 };
 
 class EsdfIntegrator {

@@ -3,6 +3,7 @@
 #include <functional>
 #include <limits>
 #include <optional>
+#include <random>
 #include <stdexcept>
 #include <vector>
 
@@ -130,8 +131,9 @@ size_t invalidParents(const EsdfLayer& esdf) {
 
 struct LayerDifference {
   size_t voxels = 0;          // voxels of a's blocks
-  size_t state_mismatch = 0;  // observed or fixed differ, or a block is missing
+  size_t state_mismatch = 0;  // observed, fixed or has_parent differ, or a block is missing
   size_t distance_mismatch = 0;
+  size_t parent_mismatch = 0;  // the same distance from another site
   float max_distance_difference = 0.0f;
 };
 
@@ -149,12 +151,17 @@ LayerDifference difference(const EsdfLayer& a, const EsdfLayer& b) {
       const EsdfVoxel& u = x->voxels()[i];
       const EsdfVoxel& v = y->voxels()[i];
       ++d.voxels;
-      if (u.observed != v.observed || u.fixed != v.fixed) {
+      if (u.observed != v.observed || u.fixed != v.fixed ||
+          (u.observed && u.has_parent != v.has_parent)) {
         ++d.state_mismatch;
       } else if (u.observed) {
         d.max_distance_difference =
             std::max(d.max_distance_difference, std::abs(u.distance - v.distance));
-        if (u.distance != v.distance) ++d.distance_mismatch;
+        if (u.distance != v.distance) {
+          ++d.distance_mismatch;
+        } else if (u.has_parent && (u.parent != v.parent || u.site_distance != v.site_distance)) {
+          ++d.parent_mismatch;
+        }
       }
     }
   }
@@ -172,10 +179,20 @@ EsdfLayer fullEsdf(const TsdfLayer& tsdf, const EsdfConfig& config) {
   return esdf;
 }
 
+// Incremental updates stay incremental however many blocks change.
 EsdfConfig testConfig(float max_distance = 1.5f) {
   EsdfConfig config;
   config.max_distance = max_distance;
+  config.full_update_fraction = 2.0f;
   return config;
+}
+
+// The two layers compared in `diff` are the same, to the bit.
+void expectSame(const LayerDifference& diff) {
+  EXPECT_EQ(diff.state_mismatch, 0u);
+  EXPECT_EQ(diff.distance_mismatch, 0u);
+  EXPECT_EQ(diff.parent_mismatch, 0u);
+  EXPECT_EQ(diff.max_distance_difference, 0.0f);
 }
 
 const float kH = 0.1f;
@@ -379,9 +396,7 @@ TEST(Esdf, UnknownSpaceStaysUnknown) {
   EXPECT_FALSE(esdf.distanceAt(Vector3f(-0.8f, -0.8f, 0.0f), &d));
   ASSERT_TRUE(esdf.distanceAt(Vector3f(-0.45f, -0.45f, 0.55f), &d));
   EXPECT_NEAR(d, 0.55f - 0.033f, 1e-5f);
-  const LayerDifference diff = difference(esdf, fullEsdf(tsdf, testConfig()));
-  EXPECT_EQ(diff.state_mismatch, 0u);
-  EXPECT_LE(diff.max_distance_difference, 1e-5f);
+  expectSame(difference(esdf, fullEsdf(tsdf, testConfig())));
 
   // TSDF blocks that are gone take their ESDF blocks with them.
   tsdf.clear();
@@ -424,8 +439,7 @@ TEST(Esdf, RemovedObjectRaisesTheDistancesAndAddedOneLowersThem) {
   EXPECT_EQ(invalidParents(esdf), 0u);
   LayerDifference diff = difference(esdf, fullEsdf(tsdf, config));
   EXPECT_EQ(diff.voxels, tsdf.blockCount() * 512u);
-  EXPECT_EQ(diff.state_mismatch, 0u);
-  EXPECT_LE(diff.max_distance_difference, 1e-5f);
+  expectSame(diff);
 
   // And put back: the distances fall again.
   fillLayer(&tsdf, with_box, Vector3f(-0.4f, -0.4f, -0.5f), Vector3f(0.5f, 0.5f, 0.7f));
@@ -435,9 +449,134 @@ TEST(Esdf, RemovedObjectRaisesTheDistancesAndAddedOneLowersThem) {
   const Errors lowered = compareWithTruth(esdf, with_box, 2.0f * kH, 1.2f, inner);
   EXPECT_LE(lowered.max_over, 0.6f * kH);  // the box's edges
   EXPECT_LE(lowered.max_under, 1e-5f);
-  diff = difference(esdf, fullEsdf(tsdf, config));
-  EXPECT_EQ(diff.state_mismatch, 0u);
-  EXPECT_LE(diff.max_distance_difference, 1e-5f);
+  expectSame(difference(esdf, fullEsdf(tsdf, config)));
+}
+
+namespace {
+
+// Sets the voxels whose centre lies in [lo, hi] (allocated blocks only) to `sdf`
+// truncated at 3 voxels, or unknown (weight 0) when sdf is null.
+void setRegion(TsdfLayer* layer, const Sdf& sdf, const Vector3f& lo, const Vector3f& hi) {
+  const float trunc = 3.0f * layer->voxelSize();
+  const int n = layer->voxelsPerSide();
+  for (const Index3& b : layer->blockIndices()) {
+    Block* block = layer->block(b);
+    for (int i = 0; i < n * n * n; ++i) {
+      const Vector3f c = layer->voxelCentre(b * n + Index3(i % n, (i / n) % n, i / (n * n)));
+      if ((c.array() < lo.array()).any() || (c.array() > hi.array()).any()) continue;
+      TsdfVoxel& v = block->voxels()[i];
+      v.weight = sdf ? 1.0f : 0.0f;
+      v.distance = sdf ? std::clamp(sdf(c), -trunc, trunc) : 0.0f;
+      block->markUpdated();
+    }
+  }
+}
+
+}  // namespace
+
+TEST(Esdf, IncrementalUpdatesEqualAFullRecomputationWhenPathsAreCutOrSurfacesMove) {
+  // A floor z = 0 seen from 0.3 m below to 1.4 m above; then the known space
+  // between the floor and the voxels above is cut, reopened, a ball appears in
+  // the air and goes again, and a corner of the region is forgotten.
+  const Plane floor{Vector3f::UnitZ(), 0.0f};
+  const Sphere ball{Vector3f(0.32f, -0.21f, 0.9f), 0.27f};
+  const Sdf plain = [&](const Vector3f& p) { return floor.sdf(p); };
+  const Sdf with_ball = [&](const Vector3f& p) { return std::min(floor.sdf(p), ball.sdf(p)); };
+  const Vector3f lo(-1.2f, -1.2f, -0.3f), hi(1.2f, 1.2f, 1.4f);
+  TsdfLayer tsdf(kH, 8);
+  fillLayer(&tsdf, plain, lo, hi);
+  EsdfLayer esdf(tsdf);
+  EsdfConfig config = testConfig();
+  config.site_tolerance_voxels = 0.0f;
+  EsdfIntegrator integrator(&tsdf, &esdf, config);
+  integrator.updateFromTsdf();
+  const Vector3f above(-0.61f, 0.13f, 1.05f);
+  float d = 0.0f;
+  ASSERT_TRUE(esdf.distanceAt(above, &d));
+  EXPECT_NEAR(d, 1.05f, 0.25f * kH);
+
+  const auto expectFull = [&](const char* step) {
+    SCOPED_TRACE(step);
+    const LayerDifference diff = difference(esdf, fullEsdf(tsdf, config));
+    EXPECT_EQ(diff.voxels, tsdf.blockCount() * 512u);
+    expectSame(diff);
+    EXPECT_EQ(invalidParents(esdf), 0u);
+  };
+  // A slab of unknown voxels between the floor and the voxels above it: their
+  // sites are still there, but not the known voxels that led to them.
+  setRegion(&tsdf, nullptr, Vector3f(-1.3f, -1.3f, 0.45f), Vector3f(0.3f, 1.3f, 0.65f));
+  integrator.updateFromTsdf();
+  expectFull("cut");
+  ASSERT_TRUE(esdf.distanceAt(above, &d));
+  EXPECT_GT(d, 1.2f);  // the floor below is out of reach
+  setRegion(&tsdf, plain, Vector3f(-1.3f, -1.3f, 0.45f), Vector3f(0.3f, 1.3f, 0.65f));
+  integrator.updateFromTsdf();
+  expectFull("reopened");
+  ASSERT_TRUE(esdf.distanceAt(above, &d));
+  EXPECT_NEAR(d, 1.05f, 0.25f * kH);
+  // The ball: a negative region and a band appear in the free space.
+  setRegion(&tsdf, with_ball, Vector3f(-0.2f, -0.7f, 0.4f), Vector3f(0.8f, 0.3f, 1.3f));
+  integrator.updateFromTsdf();
+  expectFull("ball");
+  const Index3 centre = esdf.globalIndexOf(ball.centre);
+  ASSERT_TRUE(esdf.voxel(centre)->observed);
+  EXPECT_FALSE(esdf.voxel(centre)->fixed);
+  EXPECT_NEAR(esdf.voxel(centre)->distance, ball.sdf(esdf.voxelCentre(centre)), 0.25f * kH);
+  EXPECT_LT(esdf.voxel(centre)->distance, -1.5f * kH);
+  setRegion(&tsdf, plain, Vector3f(-0.2f, -0.7f, 0.4f), Vector3f(0.8f, 0.3f, 1.3f));
+  integrator.updateFromTsdf();
+  expectFull("ball gone");
+  ASSERT_TRUE(esdf.distanceAt(ball.centre, &d));
+  EXPECT_NEAR(d, 0.9f, 0.25f * kH);
+  // Every voxel of a corner of blocks loses its observed state.
+  setRegion(&tsdf, nullptr, Vector3f(-1.3f, -1.3f, -0.4f), Vector3f(-0.4f, -0.4f, 1.5f));
+  integrator.updateFromTsdf();
+  expectFull("forgotten");
+  EXPECT_FALSE(esdf.distanceAt(Vector3f(-0.8f, -0.8f, 0.5f), &d));
+}
+
+TEST(Esdf, RandomIncrementalChangesEqualAFullRecomputation) {
+  // Random balls and slabs written into, and cleared from, random boxes of a
+  // small layer; after each update the ESDF must be the full recomputation's.
+  std::mt19937 rng(20261213);
+  std::uniform_real_distribution<float> u01(0.0f, 1.0f);
+  const auto uniform = [&](float a, float b) { return a + (b - a) * u01(rng); };
+  TsdfLayer tsdf(kH, 8);
+  const Vector3f lo(-0.8f, -0.8f, -0.8f), hi(0.8f, 0.8f, 0.8f);
+  const Plane floor{Vector3f(0.1f, -0.2f, 1.0f).normalized(), -0.3f};
+  fillLayer(
+      &tsdf, [&](const Vector3f& p) { return floor.sdf(p); }, lo, hi);
+  EsdfLayer esdf(tsdf);
+  EsdfConfig config = testConfig(0.9f);
+  config.site_tolerance_voxels = 0.0f;
+  EsdfIntegrator integrator(&tsdf, &esdf, config);
+  integrator.updateFromTsdf();
+  size_t raised = 0;
+  for (int round = 0; round < 30; ++round) {
+    SCOPED_TRACE(round);
+    for (int change = 0; change < 3; ++change) {
+      const Vector3f centre(uniform(-0.8f, 0.8f), uniform(-0.8f, 0.8f), uniform(-0.8f, 0.8f));
+      const Vector3f half(uniform(0.05f, 0.5f), uniform(0.05f, 0.5f), uniform(0.05f, 0.5f));
+      const float kind = u01(rng);
+      const Sphere s{centre + Vector3f(uniform(-0.2f, 0.2f), 0.0f, 0.0f), uniform(0.1f, 0.4f)};
+      const Plane p{Vector3f(uniform(-1, 1), uniform(-1, 1), uniform(-1, 1)).normalized(),
+                    uniform(-0.5f, 0.5f)};
+      Sdf sdf;
+      if (kind < 0.3f) {
+        sdf = [=](const Vector3f& q) { return std::min(floor.sdf(q), s.sdf(q)); };
+      } else if (kind < 0.6f) {
+        sdf = [=](const Vector3f& q) { return p.sdf(q); };
+      } else if (kind < 0.8f) {
+        sdf = [=](const Vector3f& q) { return floor.sdf(q); };
+      }  // else unknown
+      setRegion(&tsdf, sdf, centre - half, centre + half);
+    }
+    raised += integrator.updateFromTsdf().raised_voxels;
+    const LayerDifference diff = difference(esdf, fullEsdf(tsdf, config));
+    expectSame(diff);
+    EXPECT_EQ(invalidParents(esdf), 0u);
+  }
+  EXPECT_GT(raised, 0u);
 }
 
 TEST(Esdf, IncrementalUpdatesAfterIntegrationEqualAFullRecomputation) {
@@ -476,11 +615,7 @@ TEST(Esdf, IncrementalUpdatesAfterIntegrationEqualAFullRecomputation) {
     const EsdfLayer full = fullEsdf(tsdf, config);
     const LayerDifference diff = difference(esdf, full);
     EXPECT_EQ(diff.voxels, tsdf.blockCount() * 512u);
-    EXPECT_EQ(diff.state_mismatch, 0u);
-    // Which of two nearly as close sites a voxel inherits depends on the order of
-    // the wavefront: a handful of voxels differ, by little.
-    EXPECT_LE(diff.distance_mismatch, diff.voxels / 1000u);
-    EXPECT_LE(diff.max_distance_difference, 0.05f * kH);
+    expectSame(diff);
     EXPECT_EQ(invalidParents(esdf), 0u);
     EXPECT_EQ(invalidParents(full), 0u);
   }
@@ -537,6 +672,14 @@ TEST(Esdf, BadConfigurationsAndLayersAreRejected) {
   c = EsdfConfig();
   c.min_weight = -1.0f;
   EXPECT_THROW(EsdfIntegrator(&tsdf, &esdf, c), std::invalid_argument);
+  c = EsdfConfig();
+  c.site_tolerance_voxels = -0.1f;
+  EXPECT_THROW(EsdfIntegrator(&tsdf, &esdf, c), std::invalid_argument);
+  c = EsdfConfig();
+  c.full_update_fraction = std::numeric_limits<float>::quiet_NaN();
+  EXPECT_THROW(EsdfIntegrator(&tsdf, &esdf, c), std::invalid_argument);
+  c.full_update_fraction = -1.0f;
+  EXPECT_THROW(EsdfIntegrator(&tsdf, &esdf, c), std::invalid_argument);
   EXPECT_THROW(EsdfLayer(0.0f), std::invalid_argument);
   EXPECT_THROW(EsdfLayer(0.1f, 1), std::invalid_argument);
 }
@@ -548,7 +691,8 @@ TEST(Esdf, BandChangesWithinTheToleranceAreKept) {
       &tsdf, [&](const Vector3f& p) { return plane.sdf(p); }, Vector3f(-1.0f, -1.0f, -0.5f),
       Vector3f(1.0f, 1.0f, 1.2f));
   EsdfLayer esdf(tsdf);
-  const EsdfConfig config = testConfig();  // tolerance 0.1 voxels: 1 cm
+  EsdfConfig config = testConfig();
+  config.site_tolerance_voxels = 0.1f;  // 1 cm
   EsdfIntegrator integrator(&tsdf, &esdf, config);
   integrator.updateFromTsdf();
   const auto shift = [&](float dz) {
@@ -568,13 +712,51 @@ TEST(Esdf, BandChangesWithinTheToleranceAreKept) {
   EXPECT_EQ(stats.raised_voxels, 0u);
   ASSERT_TRUE(esdf.distanceAt(p, &after));
   EXPECT_EQ(after, before);
+  // The field is the full recomputation's from the band values it kept.
+  TsdfLayer kept(kH, 8);
+  for (const Index3& b : tsdf.blockIndices()) {
+    kept.allocateBlock(b).voxels() = tsdf.block(b)->voxels();
+    for (size_t i = 0; i < kept.block(b)->voxels().size(); ++i) {
+      const EsdfVoxel& v = esdf.block(b)->voxels()[i];
+      if (v.fixed) kept.block(b)->voxels()[i].distance = v.distance;
+    }
+  }
+  expectSame(difference(esdf, fullEsdf(kept, config)));
+  EXPECT_GT(difference(esdf, fullEsdf(tsdf, config)).distance_mismatch, 0u);
   shift(0.008f);  // 16 mm in all: followed
   stats = integrator.updateFromTsdf();
   EXPECT_GT(stats.changed_voxels, 0u);
   EXPECT_GT(stats.raised_voxels, 0u);
   ASSERT_TRUE(esdf.distanceAt(p, &after));
   EXPECT_NEAR(after, before - 0.016f, 1e-5f);
-  const LayerDifference diff = difference(esdf, fullEsdf(tsdf, config));
-  EXPECT_EQ(diff.state_mismatch, 0u);
-  EXPECT_LE(diff.max_distance_difference, 1e-5f);
+  expectSame(difference(esdf, fullEsdf(tsdf, config)));
+}
+
+TEST(Esdf, UpdatesOfMostBlocksRecomputeEverything) {
+  const Sphere sphere{Vector3f(0.05f, -0.02f, 0.01f), 0.7f};
+  TsdfLayer tsdf(kH, 8);
+  const Sdf truth = [&](const Vector3f& p) { return sphere.sdf(p); };
+  fillLayer(&tsdf, truth, Vector3f::Constant(-1.2f), Vector3f::Constant(1.2f));
+  EsdfLayer esdf(tsdf);
+  EsdfConfig config = testConfig();
+  config.full_update_fraction = 0.5f;
+  EsdfIntegrator integrator(&tsdf, &esdf, config);
+  integrator.updateFromTsdf();
+  // A few blocks change: incremental.
+  const Sphere moved{Vector3f(0.12f, -0.02f, 0.01f), 0.7f};
+  setRegion(
+      &tsdf, [&](const Vector3f& p) { return moved.sdf(p); }, Vector3f(0.5f, -0.3f, -0.3f),
+      Vector3f(0.9f, 0.3f, 0.3f));
+  const size_t flagged = tsdf.updatedBlocks(kEsdf).size();
+  ASSERT_LT(flagged, tsdf.blockCount() / 2);
+  EXPECT_EQ(integrator.updateFromTsdf().tsdf_blocks, flagged);
+  expectSame(difference(esdf, fullEsdf(tsdf, config)));
+  // Most of them change: a full recomputation, the same field.
+  setRegion(
+      &tsdf, [&](const Vector3f& p) { return moved.sdf(p); }, Vector3f::Constant(-1.3f),
+      Vector3f(1.3f, 1.3f, 0.5f));
+  ASSERT_GT(tsdf.updatedBlocks(kEsdf).size(), tsdf.blockCount() / 2);
+  EXPECT_EQ(integrator.updateFromTsdf().tsdf_blocks, tsdf.blockCount());
+  EXPECT_TRUE(tsdf.updatedBlocks(kEsdf).empty());
+  expectSame(difference(esdf, fullEsdf(tsdf, config)));
 }

@@ -1,6 +1,8 @@
 // Accuracy and speed of the LiDAR odometry on simulated 60 s MAV surveys of the
 // hull and the tank, with edges only and with edges and planar points (the
-// default; the targets apply to it).
+// default; the targets apply to it). Edges alone lose the height: LOAM edges
+// picked along the horizontal scan rings lie on vertical structure (poles,
+// corners, pipes), so the height follows the motion prior.
 //   targets: ATE RMSE < 0.10 m and < 0.3 % of the distance flown, against the
 //            trajectory in `hull` (the frame the structure is modelled in);
 //            median time per 64x1024 sweep < 15 ms, 95th percentile < 30 ms (one core;

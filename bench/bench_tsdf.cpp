@@ -1,7 +1,7 @@
 // Speed of the TSDF integration on a simulated MAV hull survey: every 64x1024
 // sweep is deskewed with the ground-truth poses and integrated (exact ray casting,
-// 2 threads, 50 m range, no carving; IntegratorConfig::forLidar() and
-// MesherConfig::forLidar(), as the node and offline_model use them).
+// 2 threads, 50 m range, no carving; IntegratorConfig::forLidar(false) and
+// MesherConfig::forLidar(false), as offline_model --poses uses them).
 //   targets: median time per sweep (deskew included) < 20 ms at 0.15 m voxels and
 //            < 30 ms at 0.10 m on 2 cores; at 0.10 m the mesh vertices near the
 //            structure lie within 0.012 m of it on average and 95 % within 0.025 m,
@@ -37,12 +37,12 @@ using namespace hull_modelling;
 
 namespace {
 
-// Mapping as the node and offline_model do it (forLidar()): distances to the
+// Mapping with given poses as offline_model does it (forLidar): distances to the
 // tangent plane of each return (normals from the sweep's grid), a band of one
 // voxel behind the surface, and no cube across a jump of more than two voxels.
-tsdf::IntegratorConfig integratorConfig() { return tsdf::IntegratorConfig::forLidar(); }
+tsdf::IntegratorConfig integratorConfig() { return tsdf::IntegratorConfig::forLidar(false); }
 
-tsdf::MesherConfig mesherConfig() { return tsdf::MesherConfig::forLidar(); }
+tsdf::MesherConfig mesherConfig() { return tsdf::MesherConfig::forLidar(false); }
 
 // A sample of the structure surface that the LiDAR saw: the closest true
 // surface point of a return within the integrator's range limits, one per 5 cm cell.

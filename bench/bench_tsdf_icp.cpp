@@ -63,13 +63,13 @@ struct Pipeline {
   Pipeline(std::string n, bool with_icp, double pad_height)
       : name(std::move(n)),
         layer(kVoxel, 16),
-        integrator(&layer, integratorConfig(pad_height)),
+        integrator(&layer, integratorConfig(pad_height, with_icp)),
         icp(layer, tsdf::TsdfIcpConfig()),
         use_icp(with_icp) {}
 
-  static tsdf::IntegratorConfig integratorConfig(double pad_height) {
-    tsdf::IntegratorConfig c = tsdf::IntegratorConfig::forLidar();  // as offline_model
-    c.height_threshold = static_cast<float>(pad_height + 1.5);      // 1.5 m above the pad
+  static tsdf::IntegratorConfig integratorConfig(double pad_height, bool with_icp) {
+    tsdf::IntegratorConfig c = tsdf::IntegratorConfig::forLidar(with_icp);  // as offline_model
+    c.height_threshold = static_cast<float>(pad_height + 1.5);              // 1.5 m above the pad
     return c;
   }
 
@@ -183,7 +183,7 @@ class Sink : public sim::SurveySink {
 /// mesh taken to `hull` by `hull_T_world`.
 bench::DistanceSummary meshError(Pipeline& p, const mesh::ClosestPointQuery& truth,
                                  const Eigen::Isometry3d& hull_T_world) {
-  tsdf::MeshIntegrator mesher(&p.layer, tsdf::MesherConfig::forLidar());
+  tsdf::MeshIntegrator mesher(&p.layer, tsdf::MesherConfig::forLidar(p.use_icp));
   mesher.update(false);
   return bench::summarize(bench::vertexErrors(mesher.combinedMesh(), truth, hull_T_world));
 }

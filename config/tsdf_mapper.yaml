@@ -1,7 +1,8 @@
 # tsdf_mapper: TSDF mapping and meshing of the LiDAR sweeps. Defaults are those
-# of IntegratorConfig::forLidar() and MesherConfig::forLidar()
-# (include/hull_modelling/tsdf/) and of the node (src/nodes/tsdf_mapper_node.cpp). The sensor pose world_frame <- the
-# sweep's frame comes from tf, looked up across each sweep.
+# of IntegratorConfig::forLidar(icp_enabled) and MesherConfig::forLidar(icp_enabled)
+# (include/hull_modelling/tsdf/) and of the node (src/nodes/tsdf_mapper_node.cpp).
+# The sensor pose world_frame <- the sweep's frame comes from tf, looked up across
+# each sweep.
 
 # --- frames and inputs
 world_frame: hull        # map frame: `hull` moves with the vessel, so tides and waves do not
@@ -33,9 +34,11 @@ height_from_first_sweep: true  # the threshold counts from the sensor height of 
 max_weight: 1000.0       # cap on a voxel's accumulated weight
 weight_min_range: 1.0    # m; weight 1 / max(range, this)^2
 weight_drop_off: true    # behind the surface the weight falls linearly to 0 at the band's end
-normal_distance: true    # distance to the tangent plane of each return (normal from the sweep's
+# normal_distance: false # distance to the tangent plane of each return (normal from the sweep's
                          # grid) instead of along the ray: exact where a voxel sees rays on one
-                         # side only, as at the border of a view; false: along the ray
+                         # side only, as at the border of a view. Default: the opposite of
+                         # icp_enabled (ICP registers the sweeps better against a map of
+                         # distances along the rays; with given poses the normals are better)
 normal_max_range_jump: 0.05     # grid neighbours whose range differs by more than this fraction
                                 # of the point's are across a depth edge and not used
 normal_min_cos_incidence: 0.1   # flatter normals (cosine to the ray) fall back to the ray distance
@@ -45,9 +48,10 @@ integrator_threads: 2    # threads of the integrator (>= 1)
 # --- mesh (MesherConfig)
 mesh_period: 1.0         # s (wall clock) between mesh updates; 0: only on ~generate_mesh
 mesh_min_weight: 0.0001  # a cube is meshed when its 8 voxels have at least this weight
-mesh_max_crossing_jump_voxels: 2.0  # a cube is not meshed where the surface crosses an edge whose
-                                    # distances differ by more than this many voxels (views that
-                                    # disagree; meant for normal_distance); 0: off
+# mesh_max_crossing_jump_voxels: 0.0  # a cube is not meshed where the surface crosses an edge
+                                    # whose distances differ by more than this many voxels (views
+                                    # that disagree; meant for normal_distance); 0: off. Default: 2
+                                    # with normal_distance, 0 with ICP
 colour_mode: height      # vertex colours: fused | intensity | height | none (LiDAR: no fused colour)
 intensity_min: 0.0       # intensity shown black (colour_mode intensity)
 intensity_max: 255.0     # intensity shown white (colour_mode intensity)

@@ -76,13 +76,16 @@ struct IntegratorConfig {
   int threads = 2;
 
   /// The configuration for organized LiDAR sweeps that the node and the offline
-  /// tools start from: distances along the grid normals and a band of one voxel
-  /// behind the surface (on a simulated hull survey at 0.10 m: mesh p95 0.016 m
-  /// against 0.041 m with projective distances).
-  static IntegratorConfig forLidar() {
+  /// tools start from. Without ICP against the map (poses taken as given):
+  /// distances along the grid normals, with a band of one voxel behind the
+  /// surface (simulated hull survey at 0.10 m, true poses: mesh p95 0.014 m
+  /// against 0.041 m along the rays). With ICP: distances along the rays, whose
+  /// map ICP registers the sweeps against better (with our odometry, median
+  /// error of the model 0.009 m against 0.017 m with normal distances).
+  static IntegratorConfig forLidar(bool icp_against_the_map) {
     IntegratorConfig c;
-    c.normal_distance = true;
-    c.behind_truncation_voxels = 1.0f;
+    c.normal_distance = !icp_against_the_map;
+    c.behind_truncation_voxels = 1.0f;  // used by distances along a normal only
     return c;
   }
 };

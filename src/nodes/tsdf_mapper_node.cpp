@@ -177,8 +177,7 @@ NodeConfig readConfig(const ros::NodeHandle& nh) {
   nh.param("height_max", m.height_max, m.height_max);
   nh.param("mesher_threads", m.num_threads, m.num_threads);
 
-  tsdf::TsdfIcpConfig& p = c.icp;
-  nh.param("icp_enabled", p.enabled, p.enabled);
+  tsdf::TsdfIcpConfig& p = c.icp;  // icp_enabled is read above
   nh.param("icp_min_map_sweeps", p.min_map_sweeps, p.min_map_sweeps);
   nh.param("icp_iterations", p.iterations, p.iterations);
   nh.param("icp_max_points", p.max_points, p.max_points);

@@ -56,7 +56,12 @@ struct Options {
   hm::tsdf::MesherConfig mesher = hm::tsdf::MesherConfig::forLidar(true);
   hm::tsdf::TsdfIcpConfig icp;
   bool icp_given = false;  ///< --icp or --no-icp on the command line
-  bool refine = true;      ///< refine the mesh into OUT/mesh.ply
+  /// Whether the sweeps are aligned by ICP against the map: by default with the
+  /// odometry, only on --icp with given poses.
+  bool icpAgainstTheMap() const {
+    return poses.empty() ? tsdf && icp.enabled : icp_given && icp.enabled;
+  }
+  bool refine = true;  ///< refine the mesh into OUT/mesh.ply
   hm::tools::RefineOptions refine_options;
   hm::mesh::RefineConfig refine_config;  ///< from refine_options, after parsing
 };
@@ -315,7 +320,7 @@ int run(Options& options) {
                    "offline_model: warning: no %s <- %s in /tf_static; using the identity\n",
                    options.base_frame.c_str(), first->header.frame_id.c_str());
     }
-    const bool icp = options.icp_given && options.icp.enabled;
+    const bool icp = options.icpAgainstTheMap();
     const hm::common::Trajectory fused =
         buildModel(bag, options, given, extrinsic.value_or(Eigen::Isometry3d::Identity()), icp);
     const std::string tum = options.out + "/trajectory.tum";
@@ -396,7 +401,7 @@ int run(Options& options) {
   const std::string tum = options.out + "/trajectory.tum";
   hm::common::writeTum(options.out + "/odometry.tum", odometry->trajectory());
   hm::common::writeTum(tum, odometry->trajectory());
-  const bool icp = options.tsdf && options.icp.enabled;
+  const bool icp = options.icpAgainstTheMap();
   size_t final_poses = odometry->trajectory().size();
   if (options.tsdf) {
     const hm::common::Trajectory fused =
@@ -485,8 +490,7 @@ int main(int argc, char** argv) {
     app.parse(argc, argv);
     options.icp_given = app.get_option("--icp")->count() > 0;
     // The distance kind follows ICP (IntegratorConfig::forLidar) unless given.
-    const bool icp =
-        options.poses.empty() ? options.icp.enabled : options.icp_given && options.icp.enabled;
+    const bool icp = options.icpAgainstTheMap();
     if (app.get_option("--normal-distance")->count() == 0) {
       options.integrator.normal_distance =
           hm::tsdf::IntegratorConfig::forLidar(icp).normal_distance;

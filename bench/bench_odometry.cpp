@@ -8,6 +8,14 @@
 //            median time per 64x1024 sweep < 15 ms, 95th percentile < 30 ms (one core;
 //            the map update runs in its own thread, as in the node, and is not timed).
 // The error against the trajectory in `earth` (quays, ground) is reported beside it.
+// The ATE targets hold where the scene is one rigid world: the hull in a calm
+// harbour (the tide lifts the ship) and the tank. With the simulator's default
+// waves (`hull_waves`) the moored ship heaves, rolls and pitches against the
+// quays; its ATE is reported, its times are held to the targets. There a perfect
+// odometry of the quays and the ground would still be off by
+// `earth_trajectory_ate_rmse_in_hull_frame` (0.14 m) in `hull`: the ship's motion
+// against the quays is what the alignment `hull -> odom` from marker sightings
+// removes (DESIGN.md, one shared frame), not the odometry of one rigid world.
 // Usage: bench_odometry [SECONDS] [hull|tank|hull_waves]; with
 // HULL_MODELLING_BENCH_TRAJECTORIES=DIR the estimates and the truths are written there as TUM.
 
@@ -151,6 +159,11 @@ int main(int argc, char** argv) {
       common::writeTum(d + "truth_earth.tum", sink.earth_truth);
       for (Variant& v : variants) common::writeTum(d + v.name + ".tum", v.odom->trajectory());
     }
+    // An odometry that followed the quays and the ground perfectly (any odometry
+    // of one rigid world at its best), judged in `hull`: what the ship's own motion
+    // alone costs.
+    bench::info("odometry." + world + ".earth_trajectory_ate_rmse_in_hull_frame",
+                common::absoluteTrajectoryError(sink.earth_truth, sink.truth).rmse, "m");
     for (Variant& v : variants) {
       // The model is built in `hull`, which moves with the ship: the error that
       // matters is against the trajectory in `hull`. The LiDAR also sees the static
@@ -165,19 +178,20 @@ int main(int argc, char** argv) {
       bench::info(p + "ate_rmse_in_earth_frame", in_earth.rmse, "m");
       bench::info(p + "ate_percent_in_earth_frame",
                   100.0 * in_earth.rmse / std::max(1e-9, in_earth.path_length), "%");
-      // Edges alone are reported for information; the targets apply to edges+planes.
+      // Edges alone are reported for information; the targets apply to edges+planes,
+      // the ATE's in one rigid world only.
       const bool targeted = v.name == "edges+planes";
       auto check = [&](const std::string& name, double value, const std::string& unit,
-                       double target) {
-        if (!targeted) {
+                       double target, bool rigid_world_only = false) {
+        if (!targeted || (rigid_world_only && k.waves)) {
           bench::info(p + name, value, unit);
           return true;
         }
         return bench::report(p + name, value, unit, target, false);
       };
-      const bool ate = check("ate_rmse", e.rmse, "m", 0.10);
+      const bool ate = check("ate_rmse", e.rmse, "m", 0.10, true);
       const bool rel =
-          check("ate_percent", 100.0 * e.rmse / std::max(1e-9, e.path_length), "%", 0.3);
+          check("ate_percent", 100.0 * e.rmse / std::max(1e-9, e.path_length), "%", 0.3, true);
       const bool med = check("median_ms", 1e3 * common::percentile(v.times, 0.5), "ms", 15.0);
       const bool p95 = check("p95_ms", 1e3 * common::percentile(v.times, 0.95), "ms", 30.0);
       all_met = all_met && ate && rel && med && p95;

@@ -43,6 +43,7 @@ struct Variant {
   std::string name;
   std::unique_ptr<odometry::LidarOdometry> odom;
   std::vector<double> times;
+  size_t tracked = 0, weak = 0;  ///< sweeps registered; of them, with a weak direction
 };
 
 double threadSeconds() {
@@ -73,7 +74,11 @@ class Sink : public sim::SurveySink {
     for (Variant& v : *variants_) {
       // CPU time of this thread: the odometry's own core, whatever else runs.
       const double t0 = threadSeconds();
-      v.odom->process(sweep);
+      const odometry::OdometryResult r = v.odom->process(sweep);
+      if (r.status == odometry::OdometryResult::Status::kTracking) {
+        ++v.tracked;
+        v.weak += r.weak.count > 0;
+      }
       v.times.push_back(threadSeconds() - t0);
       v.odom->waitForMapping();  // keep the runs comparable: the map is never late
     }
@@ -175,6 +180,8 @@ int main(int argc, char** argv) {
           common::absoluteTrajectoryError(v.odom->trajectory(), sink.earth_truth);
       const std::string p = "odometry." + world + "." + v.name + ".";
       bench::info(p + "distance", e.path_length, "m");
+      // Sweeps where the scene fixed some direction less than the motion prior.
+      bench::info(p + "weak_sweeps_percent", 100.0 * v.weak / std::max<size_t>(1, v.tracked), "%");
       bench::info(p + "ate_rmse_in_earth_frame", in_earth.rmse, "m");
       bench::info(p + "ate_percent_in_earth_frame",
                   100.0 * in_earth.rmse / std::max(1e-9, in_earth.path_length), "%");

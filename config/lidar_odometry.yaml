@@ -61,6 +61,11 @@ consistency_rate: 0.05  # fraction by which s moves towards each sweep's squared
 prior_translation_sigma: 0.03  # m per sweep; constant-velocity motion prior
 prior_rotation_sigma: 0.01    # rad per sweep
 min_edges: 40           # fewer edges: featureless, warn and follow the motion prior
+weak_direction_ratio: 1.0  # warn when the scene fixes a direction of the pose less than this
+                        # fraction of the motion prior (eigenvalues of the registration's
+                        # information whitened by the prior); along a flat hull side the
+                        # height and the position along the ship typically get 0.01-0.1,
+                        # in a hall 30 (0: off)
 deskew: true            # deskew each sweep with the motion estimate and the per-point time
 refine_after_deskew: true  # register once more after deskewing with the motion found
 threads: 1              # Ceres threads

@@ -115,6 +115,7 @@ NodeConfig readConfig(const ros::NodeHandle& nh) {
   nh.param("prior_translation_sigma", o.prior_translation_sigma, o.prior_translation_sigma);
   nh.param("prior_rotation_sigma", o.prior_rotation_sigma, o.prior_rotation_sigma);
   paramSize(nh, "min_edges", &o.min_edges);
+  nh.param("weak_direction_ratio", o.weak_direction_ratio, o.weak_direction_ratio);
   nh.param("deskew", o.deskew, o.deskew);
   nh.param("refine_after_deskew", o.refine_after_deskew, o.refine_after_deskew);
   nh.param("threads", o.threads, o.threads);
@@ -140,6 +141,7 @@ std::string checkConfig(const NodeConfig& c) {
     return "correspondence_sigma, robust_loss, near_range and the prior sigmas must be positive";
   if (!(o.consistency_sigma >= 0 && o.consistency_rate > 0 && o.consistency_rate <= 1))
     return "need consistency_sigma >= 0 and 0 < consistency_rate <= 1";
+  if (!(o.weak_direction_ratio >= 0)) return "weak_direction_ratio must be >= 0";
   return "";
 }
 
@@ -304,6 +306,10 @@ class LidarOdometryNode {
     if (result.status == S::kFeatureless) {
       ROS_WARN_THROTTLE(config_.warning_period, "lidar_odometry: featureless sweep at %.3f: %s",
                         result.stamp, result.message.c_str());
+    } else if (result.weak.count > 0) {
+      ++weak_;
+      ROS_WARN_THROTTLE(config_.warning_period, "lidar_odometry: weak registration at %.3f: %s",
+                        result.stamp, result.message.c_str());
     }
     ROS_DEBUG(
         "lidar_odometry: %s sweep at %.3f, %zu edges, %zu correspondences, %.1f ms (%zu "
@@ -412,9 +418,9 @@ class LidarOdometryNode {
     const double median = common::percentile(times, 0.5);
     const size_t dropped = slot_.dropped();
     ROS_INFO(
-        "lidar_odometry: %zu sweeps processed, %zu dropped (busy), %zu skipped; median "
-        "%.1f ms over the last %zu",
-        processed_.load(), dropped, skipped_.load(), 1e3 * median, times.size());
+        "lidar_odometry: %zu sweeps processed (%zu with weak directions), %zu dropped (busy), "
+        "%zu skipped; median %.1f ms over the last %zu",
+        processed_.load(), weak_.load(), dropped, skipped_.load(), 1e3 * median, times.size());
   }
 
   ros::NodeHandle nh_, pnh_;
@@ -445,7 +451,7 @@ class LidarOdometryNode {
   bool has_previous_ = false;
   ros::WallTime last_local_map_;
 
-  std::atomic<size_t> processed_{0}, skipped_{0};
+  std::atomic<size_t> processed_{0}, skipped_{0}, weak_{0};
   std::mutex stats_mutex_;
   std::vector<double> times_;  ///< processing times since the last statistics line
 };

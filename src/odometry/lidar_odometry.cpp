@@ -75,6 +75,12 @@ struct MotionPrior {
   double wt_, wr_;
 };
 
+Eigen::Matrix3d skew(const Eigen::Vector3d& v) {
+  Eigen::Matrix3d m;
+  m << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
+  return m;
+}
+
 // Fits the k neighbours: mean and eigen decomposition of their covariance
 // (eigenvalues in increasing order).
 void fitNeighbours(const LocalMap& map, const size_t* idx, size_t k, Eigen::Vector3d* mean,
@@ -227,10 +233,32 @@ void LidarOdometry::scoreMap(const Residuals& residuals, const LocalMaps& maps, 
   }
 }
 
+WeakDirections weakDirections(const Eigen::Matrix<double, 6, 6>& information, double sigma_rotation,
+                              double sigma_translation, double threshold,
+                              const Eigen::Matrix3d& to_frame) {
+  Eigen::Matrix<double, 6, 1> s;
+  s << Eigen::Vector3d::Constant(sigma_rotation), Eigen::Vector3d::Constant(sigma_translation);
+  // In units of the prior's information: 1 where the scene says as much as the prior.
+  const Eigen::Matrix<double, 6, 6> whitened = s.asDiagonal() * information * s.asDiagonal();
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> eig(whitened);
+  WeakDirections weak;
+  weak.ratio = eig.eigenvalues()[0];
+  for (int i = 0; i < 6; ++i) weak.count += eig.eigenvalues()[i] < threshold;
+  const Eigen::Matrix<double, 6, 1> v = eig.eigenvectors().col(0);
+  weak.rotation = v.head<3>().norm() > v.tail<3>().norm();
+  const Eigen::Vector3d axis = to_frame * (weak.rotation ? v.head<3>() : v.tail<3>());
+  // One sign for a direction: its largest component positive.
+  Eigen::Index largest;
+  axis.cwiseAbs().maxCoeff(&largest);
+  weak.axis = (axis[largest] < 0 ? -1.0 : 1.0) * axis.normalized();
+  return weak;
+}
+
 size_t LidarOdometry::solve(const std::vector<Eigen::Vector3f>& edges,
                             const std::vector<Eigen::Vector3f>& planes, const LocalMaps& maps,
                             const Eigen::Isometry3d& prior, double prior_scale, int passes,
-                            Eigen::Isometry3d* pose, Residuals* residuals) const {
+                            Eigen::Isometry3d* pose, Residuals* residuals,
+                            Eigen::Matrix<double, 6, 6>* information) const {
   const OdometryConfig& c = config_;
   Eigen::Quaterniond q(pose->rotation());
   Eigen::Vector3d t = pose->translation();
@@ -247,18 +275,19 @@ size_t LidarOdometry::solve(const std::vector<Eigen::Vector3f>& edges,
     for (size_t j = 0; j < k; ++j) score += map.scores()[idx[j]];
     return consistency2 / (consistency2 + score / static_cast<double>(k));
   };
-  // The correspondences of the last pass, to measure their residuals.
+  // The correspondences of the last pass, to measure their residuals and information.
   struct Used {
     bool plane;
     Eigen::Vector3d p, a, d;  // point; line point and direction, or plane centre and normal
     size_t first;             // of its neighbours in `neighbours`
+    double weight;
   };
   std::vector<Used> last;
   std::vector<uint32_t> neighbours;
   size_t used = 0;
   const int pass_count = std::max(1, passes);
   for (int pass = 0; pass < pass_count; ++pass) {
-    const bool keep = residuals && pass + 1 == pass_count;
+    const bool keep = (residuals || information) && pass + 1 == pass_count;
     ceres::Problem::Options problem_options;
     problem_options.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
     problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
@@ -292,8 +321,8 @@ size_t LidarOdometry::solve(const std::vector<Eigen::Vector3f>& edges,
                                  loss, q.coeffs().data(), t.data());
         ++used;
         if (keep) {
-          last.push_back(Used{false, p, mean, vectors.col(2), neighbours.size()});
-          neighbours.insert(neighbours.end(), idx.begin(), idx.end());
+          last.push_back(Used{false, p, mean, vectors.col(2), neighbours.size(), weight});
+          if (residuals) neighbours.insert(neighbours.end(), idx.begin(), idx.end());
         }
       }
     }
@@ -318,8 +347,8 @@ size_t LidarOdometry::solve(const std::vector<Eigen::Vector3f>& edges,
                                  loss, q.coeffs().data(), t.data());
         ++used;
         if (keep) {
-          last.push_back(Used{true, p, mean, vectors.col(0), neighbours.size()});
-          neighbours.insert(neighbours.end(), idx.begin(), idx.end());
+          last.push_back(Used{true, p, mean, vectors.col(0), neighbours.size(), weight});
+          if (residuals) neighbours.insert(neighbours.end(), idx.begin(), idx.end());
         }
       }
     }
@@ -340,6 +369,29 @@ size_t LidarOdometry::solve(const std::vector<Eigen::Vector3f>& edges,
   }
   pose->linear() = q.toRotationMatrix();
   pose->translation() = t;
+  if (information) {
+    // Gauss-Newton information of the correspondences at the solution (Cauchy
+    // weights included), for a perturbation [rotation about the sensor, translation].
+    information->setZero();
+    const double a2 = std::pow(c.robust_loss / c.correspondence_sigma, 2);
+    for (const Used& u : last) {
+      const Eigen::Vector3d x = pose->linear() * u.p;  // about the sensor
+      const Eigen::Vector3d v = x + t - u.a;
+      Eigen::Matrix<double, 3, 6> j = Eigen::Matrix<double, 3, 6>::Zero();
+      double r2;
+      if (u.plane) {
+        j.block<1, 3>(0, 0) = u.weight * x.cross(u.d).transpose();
+        j.block<1, 3>(0, 3) = u.weight * u.d.transpose();
+        r2 = std::pow(u.weight * u.d.dot(v), 2);
+      } else {
+        const Eigen::Matrix3d dx = skew(u.d);
+        j.block<3, 3>(0, 0) = u.weight * dx * skew(x);
+        j.block<3, 3>(0, 3) = -u.weight * dx;
+        r2 = (u.weight * v.cross(u.d)).squaredNorm();
+      }
+      *information += (j.transpose() * j) / (1.0 + r2 / a2);
+    }
+  }
   if (residuals) {
     *residuals = Residuals();
     for (const Used& u : last) {
@@ -424,6 +476,7 @@ OdometryResult LidarOdometry::process(const common::PointCloud& sweep) {
   const LocalMaps maps = currentLocalMaps();
   Residuals residuals;  // of the last registration against `maps`
   Residuals* scored = c.consistency_sigma > 0 ? &residuals : nullptr;
+  Eigen::Matrix<double, 6, 6> information;  // of the last registration
   if (first) {
     if (result.status != OdometryResult::Status::kReset) {
       result.status = OdometryResult::Status::kFirst;
@@ -435,8 +488,8 @@ OdometryResult LidarOdometry::process(const common::PointCloud& sweep) {
     result.message = "only " + std::to_string(edges.size()) + " edges (at least " +
                      std::to_string(c.min_edges) + " needed); following the motion prior";
   } else {
-    result.correspondences =
-        solve(edges, planes, maps, predicted, prior_scale, c.association_passes, &pose, scored);
+    result.correspondences = solve(edges, planes, maps, predicted, prior_scale,
+                                   c.association_passes, &pose, scored, &information);
     if (c.deskew && dt > 0) {
       // Deskew with the motion just found. After the second sweep, the first one
       // (mapped raw) is deskewed with the same velocity and the second sweep is
@@ -453,20 +506,38 @@ OdometryResult LidarOdometry::process(const common::PointCloud& sweep) {
         LocalMaps initial;
         initial.edges = std::make_shared<LocalMap>(first_edges);
         initial.planes = std::make_shared<LocalMap>(first_planes);
-        result.correspondences =
-            solve(edges, planes, initial, predicted, prior_scale, c.association_passes, &pose);
+        result.correspondences = solve(edges, planes, initial, predicted, prior_scale,
+                                       c.association_passes, &pose, nullptr, &information);
         replace_map = true;
       } else if (c.refine_after_deskew &&
                  (found.translation() - step.translation()).norm() > 0.005) {
         // The motion differs from the prediction used to deskew: register again.
         result.correspondences =
-            solve(edges, planes, maps, predicted, prior_scale, 1, &pose, scored);
+            solve(edges, planes, maps, predicted, prior_scale, 1, &pose, scored, &information);
         const Eigen::Isometry3d again = sensor_poses_.back().inverse() * pose;
         deskew(features.edges, features.edge_times, again, &edges);
         deskew(features.planes, features.plane_times, again, &planes);
       }
     }
     result.status = OdometryResult::Status::kTracking;
+    if (c.weak_direction_ratio > 0) {
+      // Told in base_link, the axes the robot's operator knows.
+      const Eigen::Matrix3d odom_R_base = pose.linear() * c.base_T_sensor.linear().transpose();
+      result.weak = weakDirections(information, prior_scale * c.prior_rotation_sigma,
+                                   prior_scale * c.prior_translation_sigma, c.weak_direction_ratio,
+                                   odom_R_base.transpose());
+      if (result.weak.count > 0) {
+        char text[256];
+        const Eigen::Vector3d& a = result.weak.axis;
+        std::snprintf(text, sizeof(text),
+                      "the scene fixes %d of 6 degrees of freedom less than the motion prior "
+                      "(weakest: %s base_link (%.2f, %.2f, %.2f), %.2g of the prior's "
+                      "information); there the pose mostly follows the prior",
+                      result.weak.count, result.weak.rotation ? "rotation about" : "position along",
+                      a.x(), a.y(), a.z(), result.weak.ratio);
+        result.message = text;
+      }
+    }
   }
 
   // Register this sweep's features into the map.

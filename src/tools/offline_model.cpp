@@ -189,6 +189,10 @@ void addOdometryOptions(CLI::App& app, hm::odometry::OdometryConfig& o) {
                  "rad, constant-velocity prior per sweep")
       ->check(positive);
   app.add_option("--min-edges", o.min_edges, "fewer edges: follow the motion prior");
+  app.add_option("--weak-direction-ratio", o.weak_direction_ratio,
+                 "count a direction the scene fixes less than this fraction of the motion "
+                 "prior as weak (0: off)")
+      ->check(CLI::NonNegativeNumber);
   app.add_option("--consistency-sigma", o.consistency_sigma,
                  "m; down-weight map points whose residuals stay above this (0: off)")
       ->check(CLI::NonNegativeNumber);
@@ -333,7 +337,7 @@ int run(Options& options) {
   std::unique_ptr<hm::odometry::LidarOdometry> odometry;
   std::string sensor_frame;
   std::vector<double> times;
-  size_t count = 0, tracked = 0, featureless = 0, skipped = 0, resets = 0, warnings = 0;
+  size_t count = 0, tracked = 0, weak = 0, featureless = 0, skipped = 0, resets = 0, warnings = 0;
   auto warn = [&](const std::string& text) {
     // The first few, then a count in the summary.
     if (++warnings <= 5) std::fprintf(stderr, "offline_model: warning: %s\n", text.c_str());
@@ -375,6 +379,7 @@ int run(Options& options) {
     const hm::odometry::OdometryResult r = odometry->process(sweep);
     times.push_back(r.seconds);
     using S = hm::odometry::OdometryResult::Status;
+    weak += r.weak.count > 0;
     switch (r.status) {
       case S::kTracking:
       case S::kFirst:
@@ -415,9 +420,9 @@ int run(Options& options) {
   const double median = hm::common::percentile(times, 0.5),
                p95 = hm::common::percentile(times, 0.95);
   std::printf(
-      "%zu sweeps: %zu tracked, %zu featureless, %zu skipped%s; %.1f ms median, %.1f ms 95th "
-      "percentile per sweep; %.1f s in all\n",
-      count, tracked, featureless, skipped,
+      "%zu sweeps: %zu tracked (%zu with weak directions), %zu featureless, %zu skipped%s; "
+      "%.1f ms median, %.1f ms 95th percentile per sweep; %.1f s in all\n",
+      count, tracked, weak, featureless, skipped,
       resets ? (", " + std::to_string(resets) + " resets").c_str() : "", 1e3 * median, 1e3 * p95,
       watch.seconds());
   if (warnings > 5) std::printf("%zu warnings (the first 5 shown)\n", warnings);

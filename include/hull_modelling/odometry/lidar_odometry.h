@@ -65,12 +65,35 @@ struct OdometryConfig {
   double prior_translation_sigma = 0.03;  ///< m, constant-velocity prior per sweep
   double prior_rotation_sigma = 0.01;     ///< rad
   size_t min_edges = 40;                  ///< fewer edges: warn and follow the motion prior
+  /// A direction of the pose is weak when the scene's correspondences fix it less
+  /// than this fraction of what the motion prior does (a flat wall or hull side:
+  /// the position along it); the result reports it. 0: not checked.
+  double weak_direction_ratio = 1.0;
   bool deskew = true;
   /// Register once more (one association pass) after deskewing with the motion
   /// found, when it differs from the predicted one by more than 5 mm.
   bool refine_after_deskew = true;
   int threads = 1;  ///< Ceres threads
 };
+
+/// Degrees of freedom of a registration that the scene fixes less than the motion prior.
+struct WeakDirections {
+  int count = 0;  ///< of the 6
+  /// The weakest: a unit axis (in the frame of the information matrix's axes) and
+  /// whether it is a rotation about it or a position along it.
+  Eigen::Vector3d axis = Eigen::Vector3d::Zero();
+  bool rotation = false;
+  double ratio = 0.0;  ///< scene / prior information along the weakest direction
+};
+
+/// Weak directions of a 6x6 information matrix of a pose perturbation
+/// [rotation (rad), translation (m)] given the prior's standard deviations: the
+/// eigen directions of the information whitened by the prior whose eigenvalue
+/// is below `threshold`. The axis is told in the frame `to_frame` rotates the
+/// information's axes into.
+WeakDirections weakDirections(const Eigen::Matrix<double, 6, 6>& information, double sigma_rotation,
+                              double sigma_translation, double threshold,
+                              const Eigen::Matrix3d& to_frame = Eigen::Matrix3d::Identity());
 
 struct OdometryResult {
   enum class Status {
@@ -84,8 +107,10 @@ struct OdometryResult {
   double stamp = 0.0;
   Eigen::Isometry3d odom_T_base = Eigen::Isometry3d::Identity();
   size_t edges = 0, planes = 0, correspondences = 0;
+  /// Tracking: what the scene fixes less than the motion prior (axis in base_link).
+  WeakDirections weak;
   double seconds = 0.0;  ///< processing time
-  std::string message;   ///< why a sweep was skipped or featureless
+  std::string message;   ///< why a sweep was skipped or featureless, or what is weak
 };
 
 class LidarOdometry {
@@ -132,7 +157,8 @@ class LidarOdometry {
   size_t solve(const std::vector<Eigen::Vector3f>& edges,
                const std::vector<Eigen::Vector3f>& planes, const LocalMaps& maps,
                const Eigen::Isometry3d& prior, double prior_scale, int passes,
-               Eigen::Isometry3d* pose, Residuals* residuals = nullptr) const;
+               Eigen::Isometry3d* pose, Residuals* residuals = nullptr,
+               Eigen::Matrix<double, 6, 6>* information = nullptr) const;
   /// Moves the scores of the local maps' points towards the residuals and
   /// queues the same change for the global maps.
   void scoreMap(const Residuals& residuals, const LocalMaps& maps, Job* job) const;

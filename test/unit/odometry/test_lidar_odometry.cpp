@@ -55,7 +55,123 @@ sim::World hallWorld() {
   return w;
 }
 
+// Information of point-to-plane terms for a pose perturbation [rotation about
+// the sensor, translation], as the odometry builds it (residuals in units of a
+// 5 cm correspondence sigma).
+Eigen::Matrix<double, 6, 6> planeInformation(const std::vector<Eigen::Vector3d>& points,
+                                             const Eigen::Vector3d& normal) {
+  Eigen::Matrix<double, 6, 6> h = Eigen::Matrix<double, 6, 6>::Zero();
+  for (const Eigen::Vector3d& x : points) {
+    Eigen::Matrix<double, 1, 6> j;
+    j << x.cross(normal).transpose(), normal.transpose();
+    j /= 0.05;
+    h += j.transpose() * j;
+  }
+  return h;
+}
+
 }  // namespace
+
+TEST(WeakDirections, AreTheEigenDirectionsBelowThePriorsInformation) {
+  // 10 and 1000 times the prior's information on the axes, 0.5 times on one.
+  const double sr = 0.01, st = 0.03;
+  Eigen::Matrix<double, 6, 1> d;
+  d << 10 / (sr * sr), 1000 / (sr * sr), 10 / (sr * sr), 1000 / (st * st), 0.5 / (st * st),
+      1000 / (st * st);
+  odometry::WeakDirections w = odometry::weakDirections(d.asDiagonal(), sr, st, 1.0);
+  EXPECT_EQ(w.count, 1);
+  EXPECT_FALSE(w.rotation);
+  EXPECT_NEAR(w.ratio, 0.5, 1e-9);
+  EXPECT_NEAR(w.axis.y(), 1.0, 1e-9);
+  // The threshold counts every direction below it; the weakest is still the position.
+  w = odometry::weakDirections(d.asDiagonal(), sr, st, 20.0);
+  EXPECT_EQ(w.count, 3);
+  EXPECT_FALSE(w.rotation);
+  // Told in a frame turned -90 degrees about z: odom's y is that frame's x.
+  const Eigen::Matrix3d to_frame =
+      Eigen::AngleAxisd(-M_PI / 2, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  w = odometry::weakDirections(d.asDiagonal(), sr, st, 1.0, to_frame);
+  EXPECT_NEAR(w.axis.x(), 1.0, 1e-9);
+  // A rotation weaker than every position.
+  d[2] = 0.1 / (sr * sr);
+  w = odometry::weakDirections(d.asDiagonal(), sr, st, 1.0);
+  EXPECT_EQ(w.count, 2);
+  EXPECT_TRUE(w.rotation);
+  EXPECT_NEAR(w.axis.z(), 1.0, 1e-9);
+  EXPECT_NEAR(w.ratio, 0.1, 1e-9);
+}
+
+TEST(WeakDirections, ACorridorOfPlanesLeavesThePositionAlongIt) {
+  // Walls (normal y) and floor (normal z) sampled over 20 m of a corridor: no
+  // term moves with x, and rotations are fixed by the spread of the points.
+  std::vector<Eigen::Vector3d> walls, floor;
+  for (double x = -10; x <= 10; x += 1.0) {
+    for (double z = -1; z <= 2; z += 1.0) {
+      walls.emplace_back(x, 3, z);
+      walls.emplace_back(x, -3, z);
+    }
+    for (double y = -2; y <= 2; y += 1.0) floor.emplace_back(x, y, -1.5);
+  }
+  const Eigen::Matrix<double, 6, 6> h = planeInformation(walls, Eigen::Vector3d::UnitY()) +
+                                        planeInformation(floor, Eigen::Vector3d::UnitZ());
+  const odometry::WeakDirections w = odometry::weakDirections(h, 0.01, 0.03, 1.0);
+  EXPECT_EQ(w.count, 1);
+  EXPECT_FALSE(w.rotation);
+  EXPECT_NEAR(w.axis.x(), 1.0, 1e-9);
+  EXPECT_NEAR(w.ratio, 0.0, 1e-9);
+  // A wall across the corridor fixes it.
+  std::vector<Eigen::Vector3d> end;
+  for (double y = -2; y <= 2; y += 0.5) {
+    for (double z = -1; z <= 2; z += 1.0) end.emplace_back(10, y, z);
+  }
+  EXPECT_EQ(
+      odometry::weakDirections(h + planeInformation(end, Eigen::Vector3d::UnitX()), 0.01, 0.03, 1.0)
+          .count,
+      0);
+}
+
+TEST(LidarOdometry, ReportsTheHeightAlongAHullSideAsWeakButNotInAHall) {
+  // Flying aft at 1 m/s, 2 m above the water and 8 m off the ship's flat
+  // starboard side, facing it: the side, nearly vertical, hardly fixes the height.
+  const sim::World ship = sim::makeHullWorld(), hall = hallWorld();
+  sim::RayCaster ship_caster(ship), hall_caster(hall);
+  ship_caster.setState(ship.earth_T_hull, ship.water_level);
+  const sim::LidarSimulator ship_lidar(ship_caster, sim::LidarConfig()),
+      hall_lidar(hall_caster, sim::LidarConfig());
+  auto fly = [](const sim::LidarSimulator& lidar, const Eigen::Vector3d& start, double yaw) {
+    odometry::LidarOdometry odom(syncConfig());
+    std::vector<odometry::OdometryResult> results;
+    for (int k = 0; k < 8; ++k) {
+      results.push_back(odom.process(lidar.sweep(
+          1.0 + 0.1 * k,
+          [&](double t) { return pose(start.x() - (t - 1.0), start.y(), start.z(), yaw); }, k)));
+    }
+    return results;
+  };
+  const double y_side = -(0.5 * 14.0 * 1.05 + 8.0);
+  const auto side = fly(ship_lidar, {10.0, y_side, 2.0}, M_PI / 2);
+  // From the third sweep on (the velocity known, the prior at its normal weight),
+  // the weakest direction lies in the plane of the side (along the ship, or the
+  // height), never towards it (base_link x faces the hull).
+  for (int k = 2; k < 8; ++k) {
+    SCOPED_TRACE(k);
+    ASSERT_EQ(side[k].status, odometry::OdometryResult::Status::kTracking) << side[k].message;
+    EXPECT_GE(side[k].weak.count, 2);
+    EXPECT_FALSE(side[k].weak.rotation);
+    EXPECT_LT(side[k].weak.ratio, 0.1);
+    EXPECT_LT(std::abs(side[k].weak.axis.x()), 0.3) << side[k].weak.axis.transpose();
+    EXPECT_NE(side[k].message.find("position along base_link"), std::string::npos)
+        << side[k].message;
+  }
+  const auto room = fly(hall_lidar, {2.0, 1.0, 1.5}, 0.3);
+  for (int k = 1; k < 8; ++k) {
+    SCOPED_TRACE(k);
+    ASSERT_EQ(room[k].status, odometry::OdometryResult::Status::kTracking) << room[k].message;
+    EXPECT_EQ(room[k].weak.count, 0) << room[k].message;
+    EXPECT_GT(room[k].weak.ratio, 5.0);
+    EXPECT_TRUE(room[k].message.empty()) << room[k].message;
+  }
+}
 
 TEST(LidarOdometry, RecoversAKnownMotionBetweenTwoSimulatedSweeps) {
   const sim::World world = hallWorld();

@@ -1,8 +1,9 @@
 // Accuracy and speed of the LiDAR odometry on simulated 60 s MAV surveys of the
-// hull and the tank, with edges only and with edges and planar points (the
-// default; the targets apply to it). Edges alone lose the height: LOAM edges
-// picked along the horizontal scan rings lie on vertical structure (poles,
-// corners, pipes), so the height follows the motion prior.
+// hull and the tank, with edges only, with edges and planar points (the
+// default; the targets apply to it) and with the default but no top edges. Edges alone hardly fix
+// the height: LOAM edges picked along the horizontal scan rings lie on vertical structure (poles,
+// corners, pipes); only the top edges of steep surfaces (a deck edge) fix it, and round the tank,
+// whose top is out of view, there are few of them.
 //   targets: ATE RMSE < 0.10 m and < 0.3 % of the distance flown, against the
 //            trajectory in `hull` (the frame the structure is modelled in);
 //            median time per 64x1024 sweep < 15 ms, 95th percentile < 30 ms (one core;
@@ -16,7 +17,7 @@
 // `earth_trajectory_ate_rmse_in_hull_frame` (0.14 m) in `hull`: the ship's motion
 // against the quays is what the alignment `hull -> odom` from marker sightings
 // removes (DESIGN.md, one shared frame), not the odometry of one rigid world.
-// Usage: bench_odometry [SECONDS] [hull|tank|hull_waves]; with
+// Usage: bench_odometry [SECONDS] [hull|tank|hull_waves|all] [SEED]; with
 // HULL_MODELLING_BENCH_TRAJECTORIES=DIR the estimates and the truths are written there as TUM.
 
 #include <time.h>
@@ -104,7 +105,8 @@ class Sink : public sim::SurveySink {
 int main(int argc, char** argv) {
   const double duration = argc > 1 ? std::atof(argv[1]) : 60.0;
   // Optional: only the named case; trajectories written as TUM into a folder.
-  const std::string only = argc > 2 ? argv[2] : "";
+  const std::string only = argc > 2 && std::string(argv[2]) != "all" ? argv[2] : "";
+  const uint32_t seed = argc > 3 ? static_cast<uint32_t>(std::atoi(argv[3])) : 1;  // sensor noise
   const char* dump_dir = std::getenv("HULL_MODELLING_BENCH_TRAJECTORIES");
   bool all_met = true;
   // Three surveys: the hull in a calm harbour (only the tide lifts the ship), the
@@ -120,19 +122,22 @@ int main(int argc, char** argv) {
     const std::string world = k.name;
     sim::SurveyConfig config;
     config.world = k.world;
+    config.seed = seed;
     if (!k.waves) config.motion.stopWaves();
     config.scenario = "mav";
     config.duration = duration;
     config.mav_camera_rate = 0.0;
     std::vector<Variant> variants;
-    for (const bool planes : {false, true}) {
+    // Edges alone, the default (edges, top edges and planar points), and the
+    // default without the top edges.
+    for (const std::string name : {"edges", "edges+planes", "edges+planes_no_top_edges"}) {
       odometry::OdometryConfig oc;
       oc.base_T_sensor = config.mav_T_lidar;
       // As in the node: map updates run in their own thread, the odometry on one core.
       oc.asynchronous_mapping = true;
-      oc.features.planes = planes;
-      variants.push_back(Variant{
-          planes ? "edges+planes" : "edges", std::make_unique<odometry::LidarOdometry>(oc), {}});
+      oc.features.planes = name != "edges";
+      if (name == "edges+planes_no_top_edges") oc.features.top_edges_per_sector = 0;
+      variants.push_back(Variant{name, std::make_unique<odometry::LidarOdometry>(oc), {}});
     }
     sim::SurveySimulator simulator(config);
     Sink sink(&variants, &simulator.world(), &config.motion);

@@ -30,6 +30,9 @@ plane_threshold: 0.002  # curvature (dimensionless) below which a point is plana
 occlusion_ratio: 0.1    # range jump (fraction of the range) that starts an occlusion boundary
 parallel_ratio: 0.05    # range step (fraction) to both neighbours of a beam nearly parallel to the surface
 max_gap: 2              # columns allowed between consecutive valid points of a line
+top_edges_per_sector: 30  # organized sweeps: edges at the top of steep surfaces in each column
+                        # (deck edge, quay edge, post tops) per sector; they fix the height
+                        # that edges along the lines (on vertical structure) leave open (0: none)
 
 # --- mapping (OdometryConfig)
 map_cell_size: 10.0     # m; cells of the global map hash
@@ -63,9 +66,9 @@ prior_rotation_sigma: 0.01    # rad per sweep
 min_edges: 40           # fewer edges: featureless, warn and follow the motion prior
 weak_direction_ratio: 1.0  # warn when the scene fixes a direction of the pose less than this
                         # fraction of the motion prior (eigenvalues of the registration's
-                        # information whitened by the prior); along a flat hull side the
-                        # height and the position along the ship typically get 0.01-0.1,
-                        # in a hall 30 (0: off)
+                        # information whitened by the prior); 8 m off a flat hull side the
+                        # position along the ship gets 0.003-0.04 (the height too without
+                        # top edges), in a hall 30 (0: off)
 deskew: true            # deskew each sweep with the motion estimate and the per-point time
 refine_after_deskew: true  # register once more after deskewing with the motion found
 threads: 1              # Ceres threads

@@ -90,6 +90,7 @@ NodeConfig readConfig(const ros::NodeHandle& nh) {
   nh.param("occlusion_ratio", f.occlusion_ratio, f.occlusion_ratio);
   nh.param("parallel_ratio", f.parallel_ratio, f.parallel_ratio);
   nh.param("max_gap", f.max_gap, f.max_gap);
+  nh.param("top_edges_per_sector", f.top_edges_per_sector, f.top_edges_per_sector);
 
   odometry::OdometryConfig& o = c.odometry;
   nh.param("map_cell_size", o.map_cell_size, o.map_cell_size);
@@ -133,6 +134,7 @@ std::string checkConfig(const NodeConfig& c) {
     return "scan_lines, sectors, edges_per_sector and curvature_neighbours must be positive";
   if (!(o.map_cell_size > 0 && o.map_voxel_size > 0 && o.local_map_radius > 0))
     return "map_cell_size, map_voxel_size and local_map_radius must be positive";
+  if (f.top_edges_per_sector < 0) return "top_edges_per_sector must be >= 0";
   if (o.neighbours < 2) return "neighbours must be at least 2";
   if (o.association_passes < 1 || o.solver_iterations < 1 || o.threads < 1)
     return "association_passes, solver_iterations and threads must be positive";

@@ -72,6 +72,56 @@ std::vector<std::vector<LinePoint>> scanLines(const common::PointCloud& c, const
   return lines;
 }
 
+// The top of each column's near-vertical surfaces: a usable point below the top
+// beam with nothing, or something farther by the occlusion ratio, in the two
+// beams above, and two usable points below at about its range that rise
+// steeply to it.
+void addTopEdges(const common::PointCloud& c, const FeatureConfig& f, FeatureSet* out) {
+  const double r_min = std::max(f.r_min, f.robot_radius);
+  auto range = [&](size_t i) -> double {
+    if (!c.isValid(i)) return -1.0;
+    const double r = c.points[i].norm();
+    return r >= r_min && r <= f.r_max ? r : -1.0;
+  };
+  const size_t w = c.width;
+  const int sectors = std::max(1, f.sectors);
+  std::vector<std::pair<uint32_t, size_t>> candidates;  // (row, index) per column
+  for (int s = 0; s < sectors; ++s) {
+    const size_t a = w * s / sectors, b = w * (s + 1) / sectors;
+    candidates.clear();
+    for (size_t col = a; col < b; ++col) {
+      // Not the top beam: what lies above the field of view is unknown.
+      for (uint32_t row = 1; row + 2 < c.height; ++row) {
+        const size_t i = row * w + col;
+        const double r0 = range(i);
+        if (r0 < 0) continue;
+        // Nothing, or something farther, in the two beams above (one missing
+        // return in a surface is a dropout, not its top).
+        auto open = [&](double up) { return up < 0 || up - r0 > f.occlusion_ratio * r0; };
+        if (!open(range(i - w)) || (row >= 2 && !open(range(i - 2 * w)))) continue;
+        const double r1 = range(i + w), r2 = range(i + 2 * w);
+        if (r1 < 0 || r2 < 0 || std::abs(r1 - r0) > f.occlusion_ratio * r0 ||
+            std::abs(r2 - r1) > f.occlusion_ratio * r1) {
+          continue;
+        }
+        const Eigen::Vector3f d = c.points[i] - c.points[i + 2 * w];
+        if (d.z() < 2.0f * d.head<2>().norm()) continue;  // not steep
+        candidates.emplace_back(row, i);
+      }
+    }
+    // Spread the picks evenly over the sector's candidates.
+    const size_t n = candidates.size(), m = static_cast<size_t>(f.top_edges_per_sector);
+    for (size_t k = 0; k < std::min(n, m); ++k) {
+      const auto& [row, i] = candidates[n <= m ? k : k * n / m];
+      // The edge lies anywhere up to the next beam: half a row step up is its
+      // expected place (the last return alone is low by that on average).
+      out->edges.push_back(c.points[i] + 0.5f * (c.points[i] - c.points[i + w]));
+      out->edge_times.push_back(c.time.empty() ? 0.f : static_cast<float>(c.time[i]));
+      out->edge_lines.push_back(static_cast<uint16_t>(row));
+    }
+  }
+}
+
 }  // namespace
 
 FeatureSet extractFeatures(const common::PointCloud& c, const FeatureConfig& f) {
@@ -168,6 +218,7 @@ FeatureSet extractFeatures(const common::PointCloud& c, const FeatureConfig& f) 
     }
     if (line_has_edges) ++out.lines_with_edges;
   }
+  if (f.top_edges_per_sector > 0 && c.isOrganized() && c.height >= 3) addTopEdges(c, f, &out);
   return out;
 }
 

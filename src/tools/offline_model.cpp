@@ -137,6 +137,9 @@ void addOdometryOptions(CLI::App& app, hm::odometry::OdometryConfig& o) {
       ->check(CLI::Range(0, 1000));
   app.add_option("--plane-threshold", f.plane_threshold, "curvature of a planar point (at most)")
       ->check(non_negative);
+  app.add_option("--top-edges-per-sector", f.top_edges_per_sector,
+                 "edges at the top of steep surfaces per sector of columns (height; 0: none)")
+      ->check(CLI::Range(0, 10000));
   app.add_option("--occlusion-ratio", f.occlusion_ratio, "range jump of an occlusion boundary")
       ->check(non_negative);
   app.add_option("--parallel-ratio", f.parallel_ratio, "range step of a beam along a surface")

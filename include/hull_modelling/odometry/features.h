@@ -37,6 +37,14 @@ struct FeatureConfig {
   /// Columns allowed between consecutive valid points of a line before they stop
   /// counting as neighbours.
   int max_gap = 2;
+  /// Organized sweeps: edges also at the top of what the beams see in each column
+  /// (a deck edge, a quay's edge, the top of a post against the sky or a farther
+  /// background), at most this many per sector of columns (0: none). Edges along
+  /// the scan lines lie on vertical structure; these lie on horizontal edges and
+  /// fix the height. Only tops of near-vertical surfaces count: the far end of a
+  /// floor seen at grazing incidence moves with the robot. The columns must be
+  /// destaggered (one azimuth per column, as ouster-ros publishes them).
+  int top_edges_per_sector = 30;
 };
 
 struct FeatureSet {

@@ -100,3 +100,88 @@ TEST(Features, OcclusionBoundariesDoNotMakeEdges) {
   const odometry::FeatureSet set = extractFeatures(c, f);
   for (const Eigen::Vector3f& e : set.edges) EXPECT_LT(e.x(), 5.0) << e.transpose();
 }
+
+namespace {
+
+// An organized sweep (32 rows over +/-15 deg, 360 columns) of a wall at x = 6 m
+// (azimuths within 45 deg of +x) up to z = 1 m, with a background at x = 30 m
+// above it on one half and sky on the other, and a floor at z = -1.5 m seen
+// up to 20 m elsewhere.
+common::PointCloud wallAndFloor() {
+  const int rows = 32, cols = 360;
+  common::PointCloud c;
+  c.width = cols;
+  c.height = rows;
+  const Eigen::Vector3f none = Eigen::Vector3f::Constant(NAN);
+  for (int r = 0; r < rows; ++r) {
+    const double el = (15.0 - 30.0 * r / (rows - 1)) * M_PI / 180;
+    for (int col = 0; col < cols; ++col) {
+      const double az = M_PI - 2 * M_PI * col / cols;
+      const Eigen::Vector3d d(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az),
+                              std::sin(el));
+      Eigen::Vector3f p = none;
+      if (std::abs(az) < M_PI / 4 && 6.0 / d.x() * d.z() >= -1.5) {
+        const Eigen::Vector3d wall = 6.0 / d.x() * d;
+        const Eigen::Vector3d far = 30.0 / d.x() * d;
+        if (wall.z() <= 1.0) {
+          p = wall.cast<float>();
+        } else if (az > 0) {
+          p = far.cast<float>();
+        }
+      } else if (d.z() < 0 && -1.5 / d.z() < 20.0) {
+        p = (-1.5 / d.z() * d).cast<float>();
+      }
+      c.points.push_back(p);
+      c.time.push_back(0.1 * col / cols);
+    }
+  }
+  return c;
+}
+
+}  // namespace
+
+TEST(Features, TopEdgesLieOnTheTopOfSteepSurfacesOnly) {
+  const common::PointCloud scene = wallAndFloor();
+  FeatureConfig f;
+  f.planes = false;
+  f.curvature_threshold = 1e9;  // no edges along the lines: only the tops
+  f.top_edges_per_sector = 0;
+  const size_t none = extractFeatures(scene, f).edges.size();
+  EXPECT_EQ(none, 0u);
+  f.top_edges_per_sector = 5;
+  const odometry::FeatureSet set = extractFeatures(scene, f);
+  // 89 wall columns span two of the six sectors (each column's top is a
+  // candidate, the sky half and the background half alike): 5 picks in each.
+  ASSERT_EQ(set.edges.size(), 10u);
+  ASSERT_EQ(set.edge_times.size(), set.edges.size());
+  ASSERT_EQ(set.edge_lines.size(), set.edges.size());
+  int above_background = 0;
+  double mean_z = 0.0;
+  for (size_t i = 0; i < set.edges.size(); ++i) {
+    const Eigen::Vector3f& e = set.edges[i];
+    // On the wall, half a row step above its last return: within half a row
+    // (1 deg, 0.15 m at 8.5 m) of its top.
+    EXPECT_NEAR(e.x(), 6.0, 1e-4) << e.transpose();
+    EXPECT_NEAR(e.z(), 1.0, 0.075) << e.transpose();
+    mean_z += e.z() / set.edges.size();
+    above_background += e.y() > 0;
+    // The line is the row of the last return, within half a row of the edge.
+    const double el = std::asin(e.z() / e.norm()) * 180 / M_PI;
+    EXPECT_NEAR(15.0 - 30.0 * set.edge_lines[i] / 31, el, 0.51);
+    EXPECT_NEAR(set.edge_times[i], 0.1 * (M_PI - std::atan2(e.y(), e.x())) / (2 * M_PI), 1e-3);
+  }
+  EXPECT_NEAR(mean_z, 1.0, 0.03);  // the last returns alone are 0.05 m low on average
+
+  // Every candidate: one top per wall column (89), none where a return is missing
+  // in the middle of the wall (a dropout) nor on the floor.
+  f.top_edges_per_sector = 1000;
+  common::PointCloud holed = scene;
+  holed.points[20 * holed.width + 180].setConstant(NAN);  // row 20: z = -0.46 m on the wall
+  for (const common::PointCloud* cloud : std::vector<const common::PointCloud*>{&scene, &holed}) {
+    const odometry::FeatureSet all = extractFeatures(*cloud, f);
+    EXPECT_EQ(all.edges.size(), 89u);
+    for (const Eigen::Vector3f& e : all.edges) EXPECT_NEAR(e.z(), 1.0, 0.075) << e.transpose();
+  }
+  EXPECT_GT(above_background, 0);  // a farther background above still makes a top
+  EXPECT_LT(above_background, 10);
+}

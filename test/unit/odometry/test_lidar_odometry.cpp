@@ -132,7 +132,8 @@ TEST(WeakDirections, ACorridorOfPlanesLeavesThePositionAlongIt) {
 
 TEST(LidarOdometry, ReportsTheHeightAlongAHullSideAsWeakButNotInAHall) {
   // Flying aft at 1 m/s, 2 m above the water and 8 m off the ship's flat
-  // starboard side, facing it: the side, nearly vertical, hardly fixes the height.
+  // starboard side, facing it: the side, nearly vertical, hardly fixes the
+  // position along the ship (nor the height, but for the deck edge's top edges).
   const sim::World ship = sim::makeHullWorld(), hall = hallWorld();
   sim::RayCaster ship_caster(ship), hall_caster(hall);
   ship_caster.setState(ship.earth_T_hull, ship.water_level);
@@ -151,12 +152,12 @@ TEST(LidarOdometry, ReportsTheHeightAlongAHullSideAsWeakButNotInAHall) {
   const double y_side = -(0.5 * 14.0 * 1.05 + 8.0);
   const auto side = fly(ship_lidar, {10.0, y_side, 2.0}, M_PI / 2);
   // From the third sweep on (the velocity known, the prior at its normal weight),
-  // the weakest direction lies in the plane of the side (along the ship, or the
-  // height), never towards it (base_link x faces the hull).
+  // the weakest direction lies in the plane of the side, never towards it
+  // (base_link x faces the hull).
   for (int k = 2; k < 8; ++k) {
     SCOPED_TRACE(k);
     ASSERT_EQ(side[k].status, odometry::OdometryResult::Status::kTracking) << side[k].message;
-    EXPECT_GE(side[k].weak.count, 2);
+    EXPECT_GE(side[k].weak.count, 1);
     EXPECT_FALSE(side[k].weak.rotation);
     EXPECT_LT(side[k].weak.ratio, 0.1);
     EXPECT_LT(std::abs(side[k].weak.axis.x()), 0.3) << side[k].weak.axis.transpose();
@@ -177,9 +178,13 @@ TEST(LidarOdometry, RecoversAKnownMotionBetweenTwoSimulatedSweeps) {
   const sim::World world = hallWorld();
   sim::RayCaster caster(world);
   sim::LidarSimulator lidar(caster, sim::LidarConfig());
+  // Each sweep taken from one pose: the solver alone, without deskewing (which
+  // would assume the robot moved during the sweeps).
   const Eigen::Isometry3d a = pose(1.0, 1.0, 1.5, 0.3);
   const Eigen::Isometry3d b = a * pose(0.30, -0.20, 0.05, 2.0 * M_PI / 180);
-  odometry::LidarOdometry odom(syncConfig());
+  odometry::OdometryConfig config = syncConfig();
+  config.deskew = false;
+  odometry::LidarOdometry odom(config);
   const auto ra = odom.process(lidar.sweep(
       10.0, [&](double) { return a; }, 1));
   EXPECT_EQ(ra.status, odometry::OdometryResult::Status::kFirst);

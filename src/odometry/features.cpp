@@ -85,7 +85,7 @@ void addTopEdges(const common::PointCloud& c, const FeatureConfig& f, FeatureSet
   };
   const size_t w = c.width;
   const int sectors = std::max(1, f.sectors);
-  std::vector<std::pair<uint32_t, size_t>> candidates;  // (row, index) per column
+  std::vector<std::pair<uint32_t, size_t>> candidates;  // (row, index) in one sector
   for (int s = 0; s < sectors; ++s) {
     const size_t a = w * s / sectors, b = w * (s + 1) / sectors;
     candidates.clear();

@@ -174,6 +174,40 @@ TEST(LidarOdometry, ReportsTheHeightAlongAHullSideAsWeakButNotInAHall) {
   }
 }
 
+TEST(LidarOdometry, TopEdgesHoldTheHeightAlongAHullSide) {
+  // 6 s aft at 1 m/s along the flat starboard side, 8 m off, rising and sinking
+  // by 0.3 m with a 4 s period; nothing farther than 25 m is used (no quay
+  // across the basin). Without top edges the height is left to the motion prior.
+  const sim::World ship = sim::makeHullWorld();
+  sim::RayCaster caster(ship);
+  caster.setState(ship.earth_T_hull, ship.water_level);
+  const sim::LidarSimulator lidar(caster, sim::LidarConfig());
+  const double y_side = -(0.5 * 14.0 * 1.05 + 8.0);
+  auto at = [&](double t) {
+    return pose(10.0 - (t - 1.0), y_side, 2.0 + 0.3 * std::sin(2 * M_PI * (t - 1.0) / 4.0),
+                M_PI / 2);
+  };
+  auto heightError = [&](int top_edges) {
+    odometry::OdometryConfig c = syncConfig();
+    c.features.r_max = 25.0;
+    c.features.top_edges_per_sector = top_edges;
+    odometry::LidarOdometry odom(c);
+    double sum2 = 0.0;
+    const int sweeps = 60;
+    for (int k = 0; k < sweeps; ++k) {
+      const double t = 1.0 + 0.1 * k;
+      const auto r = odom.process(lidar.sweep(t, at, k));
+      EXPECT_NE(r.status, odometry::OdometryResult::Status::kSkipped);
+      const double truth = (at(1.0).inverse() * at(t)).translation().z();
+      sum2 += std::pow(r.odom_T_base.translation().z() - truth, 2);
+    }
+    return std::sqrt(sum2 / sweeps);
+  };
+  // RMS height error, m: 0.03 with top edges, 0.35 without.
+  EXPECT_LT(heightError(30), 0.05);
+  EXPECT_GT(heightError(0), 0.15);
+}
+
 TEST(LidarOdometry, RecoversAKnownMotionBetweenTwoSimulatedSweeps) {
   const sim::World world = hallWorld();
   sim::RayCaster caster(world);

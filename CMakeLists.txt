@@ -493,3 +493,30 @@ install(TARGETS hull_modelling_leica
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
+
+# --- module: frames (markers, the bundle's pose, the alignment hull <- odom)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc calib3d aruco)
+add_library(hull_modelling_frames
+  src/frames/alignment.cpp
+  src/frames/camera_model.cpp
+  src/frames/marker_detector.cpp
+  src/frames/marker_frame.cpp
+  src/frames/marker_pose.cpp
+)
+target_include_directories(hull_modelling_frames PUBLIC include)
+target_link_libraries(hull_modelling_frames PUBLIC hull_modelling_common
+  PRIVATE apriltag::apriltag opencv_core opencv_imgproc opencv_calib3d opencv_aruco)
+install(TARGETS hull_modelling_frames
+  ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+hull_modelling_add_test(test_frames
+  SOURCES
+    test/unit/frames/test_marker_detector.cpp
+    test/unit/frames/test_marker_pose.cpp
+    test/unit/frames/test_alignment.cpp
+  LIBS hull_modelling_frames hull_modelling_sim opencv_core opencv_imgproc opencv_aruco
+    apriltag::apriltag ${APRILTAG_UTILS_LIBRARY})
+hull_modelling_add_benchmark(frames SOURCES bench/bench_frames.cpp
+  LIBS hull_modelling_frames hull_modelling_sim)
+# --- end of module: frames

@@ -324,7 +324,7 @@ hull_modelling_add_benchmark(tsdf
   LIBS hull_modelling_tsdf hull_modelling_sim hull_modelling_mesh)
 hull_modelling_add_benchmark(mesher SOURCES bench/bench_mesher.cpp LIBS hull_modelling_tsdf)
 hull_modelling_add_benchmark(esdf SOURCES bench/bench_esdf.cpp LIBS hull_modelling_tsdf hull_modelling_sim)
-find_package(OpenCV REQUIRED COMPONENTS core imgcodecs)
+find_package(OpenCV REQUIRED COMPONENTS core imgcodecs imgproc calib3d aruco)
 hull_modelling_add_test(test_tsdf_livingroom
   SOURCES test/unit/tsdf/test_livingroom.cpp
   LIBS hull_modelling_tsdf hull_modelling_mesh opencv_core opencv_imgcodecs)
@@ -495,7 +495,7 @@ install(TARGETS hull_modelling_leica
 
 
 # --- module: frames (markers, the bundle's pose, the alignment hull <- odom)
-find_package(OpenCV REQUIRED COMPONENTS core imgproc calib3d aruco)
+# OpenCV (core imgproc calib3d aruco) is found once, with the tsdf module.
 add_library(hull_modelling_frames
   src/frames/alignment.cpp
   src/frames/camera_model.cpp

@@ -77,13 +77,15 @@ const std::map<std::string, int>& arucoDictionaries() {
   return dictionaries;
 }
 
-/// Bilinear grey value at (x, y), pixel centres at integers; -1 outside.
-double sample(const GrayImage& im, double x, double y) {
+/// Bilinear value at (x, y) of the grey levels mapped by `lut`, pixel centres
+/// at integers; -1 outside.
+double sample(const GrayImage& im, const std::array<double, 256>& lut, double x, double y) {
   const int u = static_cast<int>(std::floor(x)), v = static_cast<int>(std::floor(y));
   if (u < 0 || v < 0 || u + 1 >= im.width || v + 1 >= im.height) return -1.0;
   const double a = x - u, b = y - v;
   const uint8_t* p = im.data.data() + static_cast<size_t>(v) * im.width + u;
-  return (1 - b) * ((1 - a) * p[0] + a * p[1]) + b * ((1 - a) * p[im.width] + a * p[im.width + 1]);
+  return (1 - b) * ((1 - a) * lut[p[0]] + a * lut[p[1]]) +
+         b * ((1 - a) * lut[p[im.width]] + a * lut[p[im.width + 1]]);
 }
 
 struct Line {
@@ -92,8 +94,12 @@ struct Line {
 
 }  // namespace
 
-bool refineCorners(const GrayImage& image, std::array<Eigen::Vector2d, 4>* corners) {
+bool refineCorners(const GrayImage& image, std::array<Eigen::Vector2d, 4>* corners, double gamma) {
   const std::array<Eigen::Vector2d, 4>& c = *corners;
+  // Linear intensity (0-255): the area under a profile is the bright part's
+  // length only for light, not for gamma-encoded grey levels.
+  std::array<double, 256> lut;
+  for (int i = 0; i < 256; ++i) lut[i] = 255.0 * std::pow(i / 255.0, gamma);
   const Eigen::Vector2d centre = 0.25 * (c[0] + c[1] + c[2] + c[3]);
   std::array<Line, 4> lines;
   double shortest = std::numeric_limits<double>::infinity();
@@ -105,34 +111,41 @@ bool refineCorners(const GrayImage& image, std::array<Eigen::Vector2d, 4>* corne
     const Eigen::Vector2d dir = (b - a) / length;
     Eigen::Vector2d normal(-dir.y(), dir.x());
     if ((0.5 * (a + b) - centre).dot(normal) < 0) normal = -normal;  // outwards
-    const double reach = std::clamp(0.08 * length, 1.5, 4.0), step = 0.25;
-    const int n = std::clamp(static_cast<int>(length / 1.5), 6, 80);
+    // Across the side, from the black ring (one cell of the 8 across the
+    // square) out into the white border (one cell): stay within a cell, as the
+    // image foreshortens it (the side's distance to the centre is four cells).
+    const double cell = std::abs((centre - a).dot(normal)) / 4.0;
+    const double reach = std::clamp(0.8 * cell, 1.0, 4.0), step = 0.2;
+    const int n = std::clamp(static_cast<int>(length / 2.0), 6, 40);
     const int m = static_cast<int>(std::round(reach / step));
+    const int ends = std::max(2, static_cast<int>(std::round(0.5 / step)));
     std::vector<Eigen::Vector2d> points;
-    std::vector<double> profile(2 * m + 1), gradient(2 * m + 1);
+    std::vector<double> profile(2 * m + 1);
     for (int i = 0; i < n; ++i) {
       const Eigen::Vector2d base = a + (0.1 + 0.8 * i / (n - 1)) * (b - a);
       bool inside = true;
       for (int j = -m; j <= m && inside; ++j) {
         const Eigen::Vector2d q = base + j * step * normal;
-        profile[j + m] = sample(image, q.x(), q.y());
+        profile[j + m] = sample(image, lut, q.x(), q.y());
         inside = profile[j + m] >= 0;
       }
       if (!inside) continue;
-      double peak = 0.0;
-      for (int j = 1; j < 2 * m; ++j) {
-        // Dark inside, bright outside: the rise going outwards.
-        gradient[j] = std::max(0.0, profile[j + 1] - profile[j - 1]) / (2 * step);
-        peak = std::max(peak, gradient[j]);
+      // The edge where the area under the normalised profile says: for a step
+      // sampled by pixel areas (and bilinear interpolation between them) or
+      // blurred symmetrically, the bright part's length is the integral.
+      double dark = 0.0, bright = 0.0;
+      for (int j = 0; j < ends; ++j) {
+        dark += profile[j] / ends;
+        bright += profile[2 * m - j] / ends;
       }
-      if (peak < 8.0) continue;  // grey levels per pixel: no edge here
-      double sum = 0.0, weighted = 0.0;
-      for (int j = 1; j < 2 * m; ++j) {
-        if (gradient[j] < 0.5 * peak) continue;
-        sum += gradient[j];
-        weighted += gradient[j] * (j - m) * step;
+      if (bright - dark < 20.0) continue;  // no clean edge here
+      double area = 0.0;
+      for (int j = 0; j < 2 * m; ++j) {
+        area += 0.5 * step * ((profile[j] - dark) + (profile[j + 1] - dark)) / (bright - dark);
       }
-      points.push_back(base + (weighted / sum) * normal);
+      const double offset = m * step - area;
+      if (std::abs(offset) > reach - 0.5) continue;
+      points.push_back(base + offset * normal);
     }
     if (points.size() < 4) return false;
     Eigen::Vector2d mean = Eigen::Vector2d::Zero();
@@ -183,6 +196,8 @@ std::string DetectorConfig::check() const {
   if (!(sharpening >= 0.0)) return "sharpening must be >= 0";
   if (max_hamming < 0 || max_hamming > 3) return "max_hamming must be 0 to 3";
   if (threads < 1) return "threads must be >= 1";
+  if (min_contrast < 0 || min_contrast > 255) return "min_contrast must be 0 to 255";
+  if (!(gamma > 0 && gamma <= 5)) return "gamma must be in (0, 5]";
   return "";
 }
 
@@ -212,6 +227,7 @@ MarkerDetector::MarkerDetector(const DetectorConfig& config) : impl_(std::make_u
         impl_->detector->refine_edges = config.refine_edges;
         impl_->detector->decode_sharpening = config.sharpening;
         impl_->detector->nthreads = config.threads;
+        impl_->detector->qtp.min_white_black_diff = config.min_contrast;
       }
       const AprilTagFamily& f = aprilTagFamilies().at(name);
       apriltag_family_t* family = f.create();
@@ -279,7 +295,7 @@ std::vector<MarkerDetection> MarkerDetector::detect(const GrayImage& image) {
     }
   }
   if (impl_->config.corner_refinement) {
-    for (MarkerDetection& d : found) refineCorners(image, &d.corners);
+    for (MarkerDetection& d : found) refineCorners(image, &d.corners, impl_->config.gamma);
   }
   return found;
 }

@@ -25,16 +25,23 @@ bool isAprilTagFamily(const std::string& family);
 struct DetectorConfig {
   /// The families to look for (every marker of the bundle names one).
   std::vector<std::string> families = {"tag36h11"};
-  double decimation = 2.0;           ///< libapriltag quad_decimate (1 = full resolution)
-  double blur = 0.0;                 ///< libapriltag quad_sigma: Gaussian blur, px (0 = none)
-  bool refine_edges = true;          ///< libapriltag refine_edges; ArUco sub-pixel corners
-  double sharpening = 0.25;          ///< libapriltag decode_sharpening
-  int max_hamming = 2;               ///< corrected bits accepted by libapriltag (0-3)
-  int threads = 1;                   ///< libapriltag worker threads
+  double decimation = 2.0;   ///< libapriltag quad_decimate (1 = full resolution)
+  double blur = 0.0;         ///< libapriltag quad_sigma: Gaussian blur, px (0 = none)
+  bool refine_edges = true;  ///< libapriltag refine_edges; ArUco sub-pixel corners
+  double sharpening = 0.25;  ///< libapriltag decode_sharpening
+  int max_hamming = 2;       ///< corrected bits accepted by libapriltag (0-3)
+  int threads = 1;           ///< libapriltag worker threads
+  /// libapriltag min_white_black_diff: regions whose grey levels span less are
+  /// not segmented (its default 5 also segments faint texture, at a cost in
+  /// time; lower it for a dim, low-contrast underwater view).
+  int min_contrast = 15;
   double min_decision_margin = 0.0;  ///< AprilTag detections below it are dropped
   /// Each corner again from lines fitted to the sub-pixel edge points along the
   /// sides of the square (see refineCorners).
   bool corner_refinement = true;
+  /// Gamma of the camera's grey levels, undone by the corner refinement (2.2
+  /// for the sRGB-like curve of most cameras; 1 for a linear machine-vision camera).
+  double gamma = 2.2;
 
   /// The first parameter that cannot work, or an empty string.
   std::string check() const;
@@ -54,11 +61,13 @@ struct MarkerDetection {
 };
 
 /// Moves the corners of a detected square onto the intersections of lines fitted
-/// to sub-pixel edge points along its four sides (the centroid of the intensity
-/// gradient across each side, sampled every 1.5 px). Sides shorter than 8 px,
+/// to sub-pixel edge points along its four sides (every 2 px, at most 40, where the area
+/// under the intensity profile across the side puts the step between the black
+/// ring and the white border, in linear intensity: grey levels ^ gamma). Sides shorter than 8 px,
 /// or a corner that would move by more than a pixel (or 5 % of the side), keep
 /// the corners as they were. Returns whether they were refined.
-bool refineCorners(const GrayImage& image, std::array<Eigen::Vector2d, 4>* corners);
+bool refineCorners(const GrayImage& image, std::array<Eigen::Vector2d, 4>* corners,
+                   double gamma = 2.2);
 
 class MarkerDetector {
  public:

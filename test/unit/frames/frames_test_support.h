@@ -42,7 +42,8 @@ inline frames::CameraModel pinhole(int width, int height, double f) {
 }
 
 /// Grey view of the markers from hull_T_camera (optical), grey 128 elsewhere,
-/// white plates (10/8 of the tag side) around the tags; Gaussian noise.
+/// white plates (10/8 of the tag side) around the tags, as a camera sees it:
+/// light averaged over each pixel, then the sRGB-like gamma 2.2; Gaussian noise.
 inline frames::GrayImage renderMarkers(const std::vector<frames::MarkerSpec>& markers,
                                        const frames::CameraModel& camera,
                                        const Eigen::Isometry3d& hull_T_camera, double noise = 1.0,
@@ -112,9 +113,9 @@ inline frames::GrayImage renderMarkers(const std::vector<frames::MarkerSpec>& ma
         depth = t;
         value = patterns[m].isBlack(q.x(), q.y()) ? 20.0 : 235.0;
       }
-      sum += value;
+      sum += std::pow(value / 255.0, 2.2);
     }
-    const double g = sum / (samples * samples) + gauss(rng);
+    const double g = 255.0 * std::pow(sum / (samples * samples), 1.0 / 2.2) + gauss(rng);
     image.data[p] = static_cast<uint8_t>(std::clamp(std::round(g), 0.0, 255.0));
   }
   return image;

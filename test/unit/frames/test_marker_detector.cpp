@@ -82,6 +82,7 @@ TEST(MarkerDetector, RealPhotographsMatchTheListedCorners) {
   config.decimation = 1.0;
   config.refine_edges = false;
   config.corner_refinement = false;
+  config.min_contrast = 5;  // libapriltag's default
   MarkerDetector detector(config);
   size_t total = 0, within = 0;
   for (const char* name :
@@ -142,6 +143,7 @@ TEST(MarkerDetector, CornersFollowThePixelCentreConvention) {
   cv::GaussianBlur(canvas, canvas, cv::Size(3, 3), 0.6);
   DetectorConfig aruco;
   aruco.families = {"DICT_4X4_50"};
+  aruco.gamma = 1.0;  // drawn and blurred in grey levels, not in light
   MarkerDetector aruco_detector(aruco);
   const std::vector<MarkerDetection> a = aruco_detector.detect(fromMat(canvas));
   ASSERT_EQ(a.size(), 1u);

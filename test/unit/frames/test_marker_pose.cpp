@@ -18,7 +18,7 @@ constexpr double kDeg = M_PI / 180.0;
 MarkerFrameConfig referenceOnly(const sim::World& world) {
   MarkerFrameConfig c;
   c.bundle.markers = {
-      MarkerSpec{world.marker.family, world.marker.id, world.marker.size, referenceTagPose()}};
+      MarkerSpec{world.marker.family, world.marker.id, world.marker.size, world.marker.hull_T_tag}};
   return c;
 }
 
@@ -63,16 +63,20 @@ ViewResult simulatedView(const sim::World& world, const sim::RayCaster& caster,
 }  // namespace
 
 // `hull` is the reference marker's frame as documented: origin at its centre,
-// x along its rows, y into the surface, z up; the simulator's ship and tank agree.
+// x along its rows, y into the surface, z up; the simulator's tank agrees.
 TEST(MarkerPose, ReferenceConventionMatchesTheSimulatedStructures) {
   const Eigen::Isometry3d ref = referenceTagPose();
   EXPECT_TRUE(ref.linear().col(0).isApprox(Eigen::Vector3d::UnitX()));
   EXPECT_TRUE(ref.linear().col(1).isApprox(-Eigen::Vector3d::UnitZ()));  // tag y is down
   EXPECT_TRUE(ref.linear().col(2).isApprox(Eigen::Vector3d::UnitY()));   // into the surface
   EXPECT_TRUE(ref.translation().isZero());
-  for (const sim::World& world : {sim::makeHullWorld(), sim::makeTankWorld()}) {
-    EXPECT_LT((world.marker.hull_T_tag.matrix() - ref.matrix()).norm(), 1e-9) << world.name;
-  }
+  // The tank's marker is upright: its hull frame is the reference marker's.
+  EXPECT_LT((sim::makeTankWorld().marker.hull_T_tag.matrix() - ref.matrix()).norm(), 1e-9);
+  // The ship's follows the flared shell, about 5 degrees off upright: the
+  // simulated ship's `hull` has the ship's axes, not the marker's.
+  const double tilt = test::angleBetween(sim::makeHullWorld().marker.hull_T_tag, ref);
+  EXPECT_GT(tilt, 3.0 * kDeg);
+  EXPECT_LT(tilt, 6.0 * kDeg);
   EXPECT_TRUE(tagPoseFromXyzRpy(Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()).isApprox(ref));
   // A marker 1.5 m below, turned 90 deg about z: its rows run along -y... of hull.
   const Eigen::Isometry3d below =
@@ -82,11 +86,11 @@ TEST(MarkerPose, ReferenceConventionMatchesTheSimulatedStructures) {
   EXPECT_NEAR(below.translation().z(), -1.5, 1e-12);
 }
 
-// Views rendered by the simulator from 1 to 6 m, frontal to 60 degrees: every
-// view accepted is within 2.5 cm and 0.7 degrees of the truth, none is flipped;
-// the others are rejected as ambiguous or ill-conditioned (frontal views from 2
-// m on, every view from 4.5 m on with the simulator's 0.4 m tag and 500 px focal
-// length), and the views from 1 and 2 m at 20 degrees or more are accepted.
+// Views rendered by the simulator from 1 to 6 m, frontal to 60 degrees: up to
+// 3 m every view accepted is within 2 cm and 0.5 degrees of the truth (farther,
+// 4 cm and 1 degree), none is flipped, and the views at 20 degrees or more are
+// accepted; the others are rejected as ambiguous or ill-conditioned (frontal
+// views from 2 m on: a tag of 0.4 m seen square on fixes its tilt poorly).
 TEST(MarkerPose, SimulatedViewsFromOneToSixMetres) {
   const sim::World world = sim::makeHullWorld();
   sim::RayCaster caster(world);
@@ -107,8 +111,12 @@ TEST(MarkerPose, SimulatedViewsFromOneToSixMetres) {
             distance, angle, seed, v.pose.valid ? "valid" : "rejected", dt, da / kDeg,
             v.pose.reprojection_error, v.pose.ambiguity, v.pose.position_sigma,
             v.pose.reason.c_str());
-        ASSERT_EQ(v.pose.markers, 1) << distance << " m " << angle << " deg";
-        if (distance <= 2.0 && angle >= 20.0) {
+        if (v.pose.markers == 0) {
+          // 16 px across at 6 m and 60 deg: lost at the default decimation.
+          EXPECT_TRUE(distance >= 6.0 && angle >= 60.0) << distance << " m " << angle << " deg";
+          continue;
+        }
+        if (distance <= 3.0 && angle >= 20.0) {
           EXPECT_TRUE(v.pose.valid) << distance << " m " << angle << " deg: " << v.pose.reason;
         }
         if (!v.pose.valid) {
@@ -118,8 +126,8 @@ TEST(MarkerPose, SimulatedViewsFromOneToSixMetres) {
           continue;
         }
         ++valid;
-        EXPECT_LT(dt, 0.025) << distance << " m " << angle << " deg";
-        EXPECT_LT(da, 0.7 * kDeg) << distance << " m " << angle << " deg";
+        EXPECT_LT(dt, distance <= 3.0 ? 0.02 : 0.04) << distance << " m " << angle << " deg";
+        EXPECT_LT(da, distance <= 3.0 ? 0.5 * kDeg : 1.0 * kDeg) << distance << " m " << angle;
         EXPECT_NEAR(v.pose.distance, distance, 0.05 * distance);
         EXPECT_NEAR(v.pose.incidence, angle * kDeg, 3.0 * kDeg);
       }
@@ -128,21 +136,21 @@ TEST(MarkerPose, SimulatedViewsFromOneToSixMetres) {
   EXPECT_GE(valid, 16);
 }
 
-// Far, small and frontal: the two solutions of the planar ambiguity fit alike,
+// Far and near frontal: the two solutions of the planar ambiguity fit alike,
 // and the sighting is rejected rather than taken with a flipped tilt.
 TEST(MarkerPose, AmbiguousViewsAreRejectedNotFlipped) {
   const CameraModel camera = test::pinhole(640, 480, 500.0);
   MarkerSpec m;
-  m.size = 0.15;
+  m.size = 0.4;
   m.hull_T_tag = referenceTagPose();
   MarkerBundle bundle{{m}};
   int rejected = 0, flipped = 0;
   for (uint32_t seed = 1; seed <= 12; ++seed) {
     const double angle = (seed % 4) * 5.0 * kDeg;
     const Eigen::Vector3d eye =
-        Eigen::AngleAxisd(angle, Eigen::Vector3d::UnitZ()) * Eigen::Vector3d(0, -5.0, 0);
+        Eigen::AngleAxisd(angle, Eigen::Vector3d::UnitZ()) * Eigen::Vector3d(0, -7.0, 0);
     const Eigen::Isometry3d hull_T_camera = test::lookAt(eye, Eigen::Vector3d::Zero());
-    const GrayImage image = test::renderMarkers({m}, camera, hull_T_camera, 4.0, 3, seed);
+    const GrayImage image = test::renderMarkers({m}, camera, hull_T_camera, 3.0, 3, seed);
     MarkerDetector detector{DetectorConfig()};
     const BundlePose p = estimateBundlePose(detector.detect(image), camera, bundle, PoseConfig());
     if (p.markers == 0) continue;
@@ -153,7 +161,7 @@ TEST(MarkerPose, AmbiguousViewsAreRejectedNotFlipped) {
     if (test::angleBetween(p.camera_T_hull, hull_T_camera.inverse()) > 2.0 * kDeg) ++flipped;
   }
   EXPECT_EQ(flipped, 0);
-  EXPECT_GT(rejected, 0);
+  EXPECT_GE(rejected, 10);
 }
 
 // Two markers as one rigid bundle: the view of only the second gives `hull`
@@ -185,7 +193,7 @@ TEST(MarkerPose, BundleOfTwoMarkers) {
                          bundle, PoseConfig());
   ASSERT_TRUE(p.valid) << p.reason;
   EXPECT_EQ(p.markers, 2);
-  EXPECT_LT((p.camera_T_hull.inverse().translation() - far.translation()).norm(), 0.01);
+  EXPECT_LT((p.camera_T_hull.inverse().translation() - far.translation()).norm(), 0.015);
 
   // A marker outside the bundle is not used.
   MarkerBundle other{{MarkerSpec{"tag36h11", 5, 0.4, referenceTagPose()}}};

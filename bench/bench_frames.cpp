@@ -35,8 +35,8 @@ int main() {
   const Eigen::Vector3d centre = earth_T_tag.translation();
   const Eigen::Vector3d out = -earth_T_tag.linear().col(2);
   frames::MarkerFrameConfig config;
-  config.bundle.markers = {
-      frames::MarkerSpec{"tag36h11", world.marker.id, world.marker.size, world.marker.hull_T_tag}};
+  config.bundle.markers = {frames::MarkerSpec{"tag36h11", world.marker.id, world.marker.size,
+                                              frames::referenceTagPose()}};
   bool all_met = true;
   struct Size {
     int width, height;

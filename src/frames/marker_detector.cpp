@@ -90,7 +90,22 @@ double sample(const GrayImage& im, const std::array<double, 256>& lut, double x,
 
 struct Line {
   Eigen::Vector2d point, direction;
+  double distance(const Eigen::Vector2d& p) const {
+    const Eigen::Vector2d d = p - point;
+    return std::abs(d.x() * direction.y() - d.y() * direction.x());
+  }
 };
+
+/// Total least squares line through the points.
+Line fitLine(const std::vector<Eigen::Vector2d>& points) {
+  Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+  for (const auto& p : points) mean += p;
+  mean /= static_cast<double>(points.size());
+  Eigen::Matrix2d scatter = Eigen::Matrix2d::Zero();
+  for (const auto& p : points) scatter += (p - mean) * (p - mean).transpose();
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(scatter);
+  return Line{mean, eig.eigenvectors().col(1)};
+}
 
 }  // namespace
 
@@ -113,9 +128,10 @@ bool refineCorners(const GrayImage& image, std::array<Eigen::Vector2d, 4>* corne
     if ((0.5 * (a + b) - centre).dot(normal) < 0) normal = -normal;  // outwards
     // Across the side, from the black ring (one cell of the 8 across the
     // square) out into the white border (one cell): stay within a cell, as the
-    // image foreshortens it (the side's distance to the centre is four cells).
+    // image foreshortens it (the side's distance to the centre is four cells
+    // on average; the far side's are smaller).
     const double cell = std::abs((centre - a).dot(normal)) / 4.0;
-    const double reach = std::clamp(0.8 * cell, 1.0, 4.0), step = 0.2;
+    const double reach = std::clamp(0.6 * cell, 1.0, 4.0), step = 0.2;
     const int n = std::clamp(static_cast<int>(length / 2.0), 6, 40);
     const int m = static_cast<int>(std::round(reach / step));
     const int ends = std::max(2, static_cast<int>(std::round(0.5 / step)));
@@ -139,6 +155,12 @@ bool refineCorners(const GrayImage& image, std::array<Eigen::Vector2d, 4>* corne
         bright += profile[2 * m - j] / ends;
       }
       if (bright - dark < 20.0) continue;  // no clean edge here
+      // Both ends on a plateau, or the profile reached another edge.
+      const double flat = 0.1 * (bright - dark);
+      if (std::abs(profile[0] - profile[ends]) > flat ||
+          std::abs(profile[2 * m] - profile[2 * m - ends]) > flat) {
+        continue;
+      }
       double area = 0.0;
       for (int j = 0; j < 2 * m; ++j) {
         area += 0.5 * step * ((profile[j] - dark) + (profile[j + 1] - dark)) / (bright - dark);
@@ -148,13 +170,20 @@ bool refineCorners(const GrayImage& image, std::array<Eigen::Vector2d, 4>* corne
       points.push_back(base + offset * normal);
     }
     if (points.size() < 4) return false;
-    Eigen::Vector2d mean = Eigen::Vector2d::Zero();
-    for (const auto& p : points) mean += p;
-    mean /= static_cast<double>(points.size());
-    Eigen::Matrix2d scatter = Eigen::Matrix2d::Zero();
-    for (const auto& p : points) scatter += (p - mean) * (p - mean).transpose();
-    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(scatter);
-    lines[k] = Line{mean, eig.eigenvectors().col(1)};
+    lines[k] = fitLine(points);
+    // Once more without the points off the line (a data cell or the plate's
+    // own border reached by the profile).
+    std::vector<double> residuals;
+    for (const auto& p : points) residuals.push_back(lines[k].distance(p));
+    std::vector<double> sorted = residuals;
+    std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+    const double keep = std::max(0.15, 3.0 * sorted[sorted.size() / 2]);
+    std::vector<Eigen::Vector2d> inliers;
+    for (size_t i = 0; i < points.size(); ++i) {
+      if (residuals[i] <= keep) inliers.push_back(points[i]);
+    }
+    if (inliers.size() < 4) return false;
+    lines[k] = fitLine(inliers);
   }
   std::array<Eigen::Vector2d, 4> refined;
   const double limit = std::max(1.0, 0.05 * shortest);

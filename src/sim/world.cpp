@@ -317,15 +317,12 @@ World makeHullWorld(const HullWorldConfig& c) {
   b.cylinder({0.42 * L, 0.0, F - 0.01}, Eigen::Vector3d::UnitZ(), 0.3, 10.0, 16,
              Material::kSuperstructure);
 
-  // The marker on the starboard side.
+  // The marker on the starboard side, upright on a bracket with its rows along
+  // the ship (so that `hull` has the ship's axes), 2.5 cm off the flared shell
+  // at its centre and clear of it at its top edge.
   const double xm = c.marker_x, zm = c.marker_height;
-  const double ym = -halfBreadth(xm, zm);
-  const double e = 0.01;
-  const Eigen::Vector3d tangent_x(2 * e, -halfBreadth(xm + e, zm) + halfBreadth(xm - e, zm), 0);
-  const Eigen::Vector3d tangent_z(0, -halfBreadth(xm, zm + e) + halfBreadth(xm, zm - e), 2 * e);
-  Eigen::Vector3d outward = tangent_z.cross(tangent_x).normalized();
-  if (outward.y() > 0) outward = -outward;
-  const Eigen::Vector3d centre = Eigen::Vector3d(xm, ym, zm) + 0.02 * outward;
+  const Eigen::Vector3d outward(0.0, -1.0, 0.0);
+  const Eigen::Vector3d centre(xm, -halfBreadth(xm, zm) - 0.025, zm);
   const Eigen::Isometry3d ship_T_tag =
       addMarkerPlate(&b, centre, outward, Eigen::Vector3d::UnitX(), c.marker_size);
   world.marker.id = c.marker_id;

@@ -56,7 +56,7 @@ struct PoseConfig {
   /// ratio the sighting is rejected as ambiguous.
   double max_ambiguity = 0.5;
   double ambiguity_angle = 0.0087;  ///< rad (0.5 deg): closer solutions are one
-  double corner_sigma = 0.08;       ///< px, the floor of the corner noise in the weight
+  double corner_sigma = 0.1;        ///< px, the floor of the corner noise in the weight
   /// Ill-conditioned views (a small marker seen frontally, whose tilt the
   /// corners hardly fix) are rejected when the standard deviation of the
   /// camera's position in `hull` along its worst direction exceeds this, m

@@ -153,7 +153,7 @@ TEST(Alignment, DISABLED_SimulatedFlightWithDriftingOdometry) {
 
   MarkerFrameConfig config;
   config.bundle.markers = {
-      MarkerSpec{"tag36h11", world.marker.id, world.marker.size, world.marker.hull_T_tag}};
+      MarkerSpec{"tag36h11", world.marker.id, world.marker.size, referenceTagPose()}};
   MarkerFramePipeline pipeline(config);
   double last_sighting = -1e9, first_sighting = 0.0;
   size_t checked = 0;

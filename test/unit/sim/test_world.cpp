@@ -24,10 +24,12 @@ TEST(HullWorld, DimensionsAndMarker) {
   // The marker is the origin of `hull`: 1.5 m above the waterline on starboard.
   const Eigen::Vector3d m = w.earth_T_hull.translation();
   EXPECT_NEAR(m.z(), config.marker_height, 0.01);
-  EXPECT_NEAR(m.y(), -0.5 * config.beam * (1 + 0.05 * 1.5 / 4.0) - 0.02, 0.01);
+  // The plate stands upright, 2.5 cm off the flared shell.
+  EXPECT_NEAR(m.y(), -0.5 * config.beam * (1 + 0.05 * 1.5 / 4.0) - 0.025, 1e-3);
   // Tag z points into the hull (+y in ship axes), tag x along the ship, y down.
   const Eigen::Matrix3d r = w.marker.hull_T_tag.linear();
-  EXPECT_GT(r.col(2).y(), 0.99);
+  EXPECT_GT(r.col(2).y(), 1.0 - 1e-12);
+  EXPECT_GT(r.col(0).x(), 1.0 - 1e-12);
   EXPECT_GT(r.col(0).x(), 0.99);
   EXPECT_LT(r.col(1).z(), -0.99);
 }
@@ -45,12 +47,13 @@ TEST(RayCaster, HitsTheHullSideAtTheAnalyticRange) {
   EXPECT_TRUE(h.on_structure);
   EXPECT_NEAR(h.local_point.norm(), 0.0, 1e-4);
   EXPECT_LT(h.normal.y(), -0.99);
-  // 0.6 m forward of the plate: the shell, 2 cm further (the sides are straight there).
+  // 0.6 m forward of the plate: the shell, 2.5 cm further (the sides are
+  // straight along the ship there).
   const RayHit s =
       caster.cast(marker + Eigen::Vector3d(0.6, -10, 0), Eigen::Vector3d(0, 1, 0), 0.0, 100.0);
   ASSERT_TRUE(s.hit);
   EXPECT_EQ(s.material, Material::kHull);
-  EXPECT_NEAR(s.distance, 10.02, 0.005);
+  EXPECT_NEAR(s.distance, 10.025, 0.005);
 }
 
 TEST(RayCaster, FollowsTheStructurePoseAndStopsAtWater) {

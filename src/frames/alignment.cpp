@@ -1,6 +1,9 @@
 #include "hull_modelling/frames/alignment.h"
 
 #include <cmath>
+#include <vector>
+
+#include <Eigen/Eigenvalues>
 
 namespace hull_modelling {
 namespace frames {
@@ -31,9 +34,8 @@ Eigen::Isometry3d perturb(const Eigen::Isometry3d& x, const Vector6d& d) {
 }  // namespace
 
 std::string AlignmentConfig::check() const {
-  if (!(time_constant > 0)) return "time_constant must be positive";
-  if (!(window > 0)) return "window must be positive";
-  if (max_sightings < 1) return "max_sightings must be positive";
+  if (!(drift_translation >= 0 && drift_rotation >= 0))
+    return "drift_translation and drift_rotation must be >= 0";
   if (!(max_distance > 0)) return "max_distance must be positive";
   if (!(max_incidence > 0)) return "max_incidence must be positive";
   if (!(gate_distance > 0 && gate_angle > 0))
@@ -68,9 +70,9 @@ AlignmentFilter::AlignmentFilter(const AlignmentConfig& config) : config_(config
 }
 
 void AlignmentFilter::reset() {
-  window_.clear();
   rejected_.clear();
   valid_ = false;
+  sightings_ = 0;
   last_stamp_ = 0.0;
   hull_T_odom_ = Eigen::Isometry3d::Identity();
   covariance_ = Matrix6d::Identity();
@@ -106,75 +108,71 @@ bool AlignmentFilter::consistent(const Eigen::Isometry3d& a, const Eigen::Isomet
          Eigen::AngleAxisd(ca.linear().transpose() * cb.linear()).angle() <= config_.gate_angle;
 }
 
+Matrix6d AlignmentFilter::covarianceAt(double stamp) const {
+  Matrix6d c = covariance_;
+  const double dt = std::max(0.0, stamp - last_stamp_);
+  c.diagonal().head<3>().array() += config_.drift_translation * config_.drift_translation * dt;
+  c.diagonal().tail<3>().array() += config_.drift_rotation * config_.drift_rotation * dt;
+  return c;
+}
+
+void AlignmentFilter::update(const Sighting& s) {
+  Matrix6d information;
+  const Eigen::Isometry3d x = sightingAlignment(s, &information);
+  // A direction the corners do not fix keeps a large, finite variance.
+  const Eigen::SelfAdjointEigenSolver<Matrix6d> eig(information);
+  const Vector6d values = eig.eigenvalues().cwiseMax(1e-6);
+  Matrix6d r =
+      eig.eigenvectors() * values.cwiseInverse().asDiagonal() * eig.eigenvectors().transpose();
+  if (!valid_ || sightings_ == 0) {
+    hull_T_odom_ = x;
+    covariance_ = r;
+  } else {
+    const Matrix6d p = covarianceAt(s.stamp);
+    const Vector6d innovation = difference(x, hull_T_odom_);
+    // A Huber weight on the Mahalanobis distance: a sighting far off counts less.
+    const double huber = 3.0;
+    const double m = std::sqrt(std::max(0.0, innovation.dot((p + r).ldlt().solve(innovation))));
+    if (m > huber) r *= m / huber;
+    const Matrix6d k = p * (p + r).inverse();
+    hull_T_odom_ = perturb(hull_T_odom_, k * innovation);
+    covariance_ = (Matrix6d::Identity() - k) * p;
+    covariance_ = 0.5 * (covariance_ + covariance_.transpose()).eval();
+  }
+  ++sightings_;
+  last_stamp_ = std::max(last_stamp_, s.stamp);
+  valid_ = true;
+}
+
 AlignmentFilter::Verdict AlignmentFilter::add(const Sighting& s) {
   if (!s.pose.valid) return Verdict::kInvalid;
   if (s.pose.distance > config_.max_distance) return Verdict::kTooFar;
   if (s.pose.incidence > config_.max_incidence) return Verdict::kTooOblique;
   if (valid_ && s.stamp < last_stamp_ - config_.time_jump) reset();
+  Matrix6d information;
+  const Eigen::Isometry3d x = sightingAlignment(s, &information);
+  if (!x.matrix().allFinite() || !information.allFinite()) return Verdict::kInvalid;
 
-  Entry e;
-  e.stamp = s.stamp;
-  e.hull_T_odom = sightingAlignment(s, &e.information);
-  if (!e.hull_T_odom.matrix().allFinite() || !e.information.allFinite()) return Verdict::kInvalid;
-  last_stamp_ = std::max(last_stamp_, s.stamp);
-
-  Verdict verdict = Verdict::kAccepted;
   if (!valid_) {
-    verdict = Verdict::kRestarted;
-  } else if (!consistent(e.hull_T_odom, hull_T_odom_, s.odom_T_camera)) {
-    // Inconsistent with the estimate: a restart only when the last few agree.
-    if (!rejected_.empty() &&
-        !consistent(e.hull_T_odom, sightingAlignment(rejected_.back(), nullptr), s.odom_T_camera)) {
-      rejected_.clear();
-    }
-    rejected_.push_back(s);
-    if (static_cast<int>(rejected_.size()) < config_.restart_after) return Verdict::kInconsistent;
-    window_.clear();
-    for (size_t i = 0; i + 1 < rejected_.size(); ++i) {
-      Entry r;
-      r.stamp = rejected_[i].stamp;
-      r.hull_T_odom = sightingAlignment(rejected_[i], &r.information);
-      window_.push_back(r);
-    }
-    hull_T_odom_ = e.hull_T_odom;
-    verdict = Verdict::kRestarted;
+    update(s);
+    return Verdict::kRestarted;
   }
-  rejected_.clear();
-  if (!valid_) hull_T_odom_ = e.hull_T_odom;
-  window_.push_back(e);
-  while (!window_.empty() && (static_cast<int>(window_.size()) > config_.max_sightings ||
-                              window_.front().stamp < last_stamp_ - config_.window)) {
-    window_.pop_front();
+  if (consistent(x, hull_T_odom_, s.odom_T_camera)) {
+    rejected_.clear();
+    update(s);
+    return Verdict::kAccepted;
   }
-  valid_ = true;
-  estimate(last_stamp_);
-  return verdict;
-}
-
-void AlignmentFilter::estimate(double now) {
-  // Weighted least squares on the perturbations, with a Huber weight on each
-  // sighting's Mahalanobis distance.
-  const double huber = 3.0;
-  Matrix6d h = Matrix6d::Zero();
-  for (int iteration = 0; iteration < 8; ++iteration) {
-    h.setZero();
-    Vector6d b = Vector6d::Zero();
-    for (const Entry& e : window_) {
-      const double age = std::max(0.0, now - e.stamp);
-      const Vector6d r = difference(e.hull_T_odom, hull_T_odom_);
-      const double m = std::sqrt(std::max(0.0, r.dot(e.information * r)));
-      const double w = std::exp(-age / config_.time_constant) * (m > huber ? huber / m : 1.0);
-      h += w * e.information;
-      b += w * e.information * r;
-    }
-    const Eigen::LDLT<Matrix6d> ldlt(h);
-    const Vector6d delta = ldlt.solve(b);
-    if (!delta.allFinite()) break;
-    hull_T_odom_ = perturb(hull_T_odom_, delta);
-    if (delta.head<3>().norm() < 1e-7 && delta.tail<3>().norm() < 1e-9) break;
+  // Inconsistent with the estimate: a restart only when the last few agree.
+  if (!rejected_.empty() &&
+      !consistent(x, sightingAlignment(rejected_.back(), nullptr), s.odom_T_camera)) {
+    rejected_.clear();
   }
-  const Matrix6d cov = h.inverse();
-  covariance_ = cov.allFinite() ? cov : Matrix6d::Identity();
+  rejected_.push_back(s);
+  if (static_cast<int>(rejected_.size()) < config_.restart_after) return Verdict::kInconsistent;
+  const std::deque<Sighting> fresh = std::move(rejected_);
+  reset();
+  for (const Sighting& r : fresh) update(r);
+  return Verdict::kRestarted;
 }
 
 }  // namespace frames

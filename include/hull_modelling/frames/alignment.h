@@ -16,9 +16,11 @@ namespace frames {
 using Matrix6d = Eigen::Matrix<double, 6, 6>;
 
 struct AlignmentConfig {
-  /// A sighting's weight halves every time_constant * ln 2: recent sightings
-  /// count more, since the robot's odometry drifts. s.
-  double time_constant = 10.0;
+  /// The robot's odometry drifts: a sighting's covariance grows by these rates
+  /// (per square root of a second since it was made; translation m, rotation
+  /// rad), so recent sightings count more.
+  double drift_translation = 0.01;
+  double drift_rotation = 0.001;
   double window = 60.0;         ///< s; older sightings are forgotten
   int max_sightings = 60;       ///< the most recent kept
   double max_distance = 12.0;   ///< m: farther sightings are rejected
@@ -63,9 +65,13 @@ class AlignmentFilter {
   bool valid() const { return valid_; }
   /// The estimate of hull_T_odom (identity before the first sighting).
   const Eigen::Isometry3d& hullTOdom() const { return hull_T_odom_; }
-  /// Covariance of the estimate for (dt, dphi): t' = t + dt, R' = exp(dphi) R, in `hull`.
+  /// Covariance of the estimate at the last sighting, for (dt, dphi): t' = t +
+  /// dt, R' = exp(dphi) R, in `hull`.
   const Matrix6d& covariance() const { return covariance_; }
-  size_t sightings() const { return window_.size(); }
+  /// The covariance grown by the drift until `stamp`.
+  Matrix6d covarianceAt(double stamp) const;
+  /// Sightings folded into the current estimate (since the last restart).
+  size_t sightings() const { return sightings_; }
   double lastStamp() const { return last_stamp_; }
   const AlignmentConfig& config() const { return config_; }
 
@@ -73,19 +79,15 @@ class AlignmentFilter {
   static Eigen::Isometry3d sightingAlignment(const Sighting& s, Matrix6d* information);
 
  private:
-  struct Entry {
-    double stamp;
-    Eigen::Isometry3d hull_T_odom;
-    Matrix6d information;
-  };
-  void estimate(double now);
+  /// Folds a sighting into the estimate (a Kalman update on the perturbation).
+  void update(const Sighting& s);
   bool consistent(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b,
                   const Eigen::Isometry3d& odom_T_camera) const;
 
   AlignmentConfig config_;
-  std::deque<Entry> window_;
   std::deque<Sighting> rejected_;  ///< the inconsistent sightings in a row
   bool valid_ = false;
+  size_t sightings_ = 0;
   double last_stamp_ = 0.0;
   Eigen::Isometry3d hull_T_odom_ = Eigen::Isometry3d::Identity();
   Matrix6d covariance_ = Matrix6d::Identity();

@@ -1,4 +1,5 @@
 #include <cstdio>
+#include <random>
 
 #include <gtest/gtest.h>
 
@@ -100,7 +101,7 @@ TEST(Alignment, WeighsSightingsByInformationAndAge) {
   const Eigen::Isometry3d b = Eigen::Translation3d(0.0, 0.0, 0.1) * a;
   AlignmentConfig config;
   config.gate_distance = 0.5;
-  config.time_constant = 1e6;
+  config.drift_translation = config.drift_rotation = 0.0;
   AlignmentFilter filter(config);
   Sighting sa = sightingOf(a, 1.0), sb = sightingOf(b, 1.0);
   sb.pose.information *= 3.0;
@@ -109,87 +110,105 @@ TEST(Alignment, WeighsSightingsByInformationAndAge) {
   // The camera z is along hull y; a pure hull z offset keeps the same weight ratio.
   EXPECT_NEAR(filter.hullTOdom().translation().z(), 0.075, 2e-3);
 
-  config.time_constant = 1.0;
+  config.drift_translation = 0.1;
+  config.drift_rotation = 0.01;
   AlignmentFilter fading(config);
   fading.add(sightingOf(a, 1.0));
   fading.add(sightingOf(b, 11.0));
-  EXPECT_NEAR(fading.hullTOdom().translation().z(), 0.1, 1e-3);
+  // Variances along z: b 0.01, a 0.01 + 0.1^2 * 10 s: z = 0.1 * 100 / (100 + 1 / 0.11).
+  EXPECT_NEAR(fading.hullTOdom().translation().z(), 0.1 * 100.0 / (100.0 + 1.0 / 0.11), 2e-3);
 }
 
-// The simulated MAV flight in a calm harbour with its drifting odometry: with
+// The simulated MAV flight in a calm harbour (the mission looks at the marker
+// after rounding the bow, then flies its passes) with a drifting odometry: with
 // hull_T_odom from the sightings of its camera, the robot's position in `hull`
-// is within 5 cm of the truth wherever a sighting was made in the last 5 s.
-// Disabled until it holds: the mission sees the marker first 60 s after
-// take-off, and only from 8 m, where the poses are ill-conditioned (issue 13).
-TEST(Alignment, DISABLED_SimulatedFlightWithDriftingOdometry) {
+// is within 5 cm of the truth wherever a sighting was made in the last 5 s,
+// for three drifts.
+TEST(Alignment, SimulatedFlightWithDriftingOdometry) {
   sim::SurveyConfig survey;
   survey.motion.stopWaves();
   const sim::World world = sim::makeWorld(survey);
-  const double t0 = survey.start_time;
+  const double t0 = survey.start_time, step = 0.1;
   const sim::WaypointTrajectory mission =
       sim::mavMission(world, survey.hull, survey.tank, survey.mission, t0);
-  const double t1 = std::min(mission.endTime(), t0 + 70.0);
-  const sim::DriftModel drift(survey.mav.drift, t0, t1, 17);
+  const int steps = static_cast<int>((std::min(mission.endTime(), t0 + 90.0) - t0) / step);
+  auto hullTBase = [&](int k) {
+    const double t = t0 + k * step;
+    return sim::earthTHull(world, survey.motion, t).inverse() * mission.state(t).pose;
+  };
+  // The camera's images (1 Hz), rendered once.
   sim::RayCaster caster(world);
   sim::CameraConfig camera_config = survey.mav_camera;
   camera_config.encoding = "mono8";
   const sim::CameraRenderer renderer(caster, camera_config);
-  CameraModel camera = test::pinhole(camera_config.width, camera_config.height, camera_config.fx);
-  const Eigen::Isometry3d earth_T_odom = [&] {
-    const Eigen::Isometry3d start = mission.state(t0).pose;
-    Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
-    t.linear() = Eigen::AngleAxisd(std::atan2(start.linear()(1, 0), start.linear()(0, 0)),
-                                   Eigen::Vector3d::UnitZ())
-                     .toRotationMatrix();
-    t.translation() = start.translation();
-    return t;
-  }();
-  auto odomTBase = [&](double t) {
-    return drift.at(t) * earth_T_odom.inverse() * mission.state(t).pose;
-  };
-  auto hullTBase = [&](double t) {
-    return sim::earthTHull(world, survey.motion, t).inverse() * mission.state(t).pose;
-  };
+  const CameraModel camera =
+      test::pinhole(camera_config.width, camera_config.height, camera_config.fx);
+  const int image_every = static_cast<int>(std::lround(1.0 / (survey.mav_camera_rate * step)));
+  std::vector<GrayImage> images;
+  for (int k = 0; k <= steps; k += image_every) {
+    const double t = t0 + k * step;
+    caster.setState(sim::earthTHull(world, survey.motion, t),
+                    sim::waterLevel(world, survey.motion, t));
+    const sim::CameraImage image = renderer.render(mission.state(t).pose * survey.mav_T_camera, k);
+    images.push_back(
+        GrayImage{static_cast<int>(image.width), static_cast<int>(image.height), image.data});
+  }
 
-  MarkerFrameConfig config;
-  config.bundle.markers = {
-      MarkerSpec{"tag36h11", world.marker.id, world.marker.size, referenceTagPose()}};
-  MarkerFramePipeline pipeline(config);
-  double last_sighting = -1e9, first_sighting = 0.0;
-  size_t checked = 0;
-  double worst = 0.0;
-  const double image_period = 1.0 / survey.mav_camera_rate;
-  for (double t = t0; t <= t1; t += 0.1) {
-    const bool image_time =
-        std::abs(std::remainder(t - t0, image_period)) < 1e-6 || image_period < 0.1;
-    if (image_time) {
-      caster.setState(sim::earthTHull(world, survey.motion, t),
-                      sim::waterLevel(world, survey.motion, t));
-      const Eigen::Isometry3d earth_T_camera = mission.state(t).pose * survey.mav_T_camera;
-      const sim::CameraImage image = renderer.render(earth_T_camera, 100 + checked);
-      GrayImage gray{static_cast<int>(image.width), static_cast<int>(image.height), image.data};
-      const Eigen::Isometry3d odom_T_camera = odomTBase(t) * survey.mav_T_camera;
-      const ImageResult r = pipeline.processImage(t, gray, camera, &odom_T_camera);
-      if (r.sighting && (r.verdict == AlignmentFilter::Verdict::kAccepted ||
-                         r.verdict == AlignmentFilter::Verdict::kRestarted)) {
-        if (last_sighting < 0) first_sighting = t - t0;
-        last_sighting = t;
+  for (uint32_t seed : {17u, 18u, 19u}) {
+    // The odometry integrates the true motion in 0.1 s steps, each with a
+    // random error of 5 mm and 0.5 mrad per square root of a second (our LiDAR
+    // odometry drifts by 3 cm in a minute on this survey), so that its error
+    // grows along the path.
+    std::vector<Eigen::Isometry3d> odometry;
+    std::mt19937 rng(seed);
+    std::normal_distribution<double> gauss(0.0, 1.0);
+    const double sq = std::sqrt(step);
+    Eigen::Isometry3d reported = Eigen::Isometry3d::Identity();
+    for (int k = 0; k <= steps; ++k) {
+      odometry.push_back(reported);
+      const Eigen::Isometry3d motion =
+          mission.state(t0 + k * step).pose.inverse() * mission.state(t0 + (k + 1) * step).pose;
+      Eigen::Isometry3d error = Eigen::Isometry3d::Identity();
+      error.translation() =
+          sq * Eigen::Vector3d(0.005 * gauss(rng), 0.005 * gauss(rng), 0.002 * gauss(rng));
+      error.linear() =
+          Eigen::AngleAxisd(sq * 0.0005 * gauss(rng), Eigen::Vector3d::UnitZ()).toRotationMatrix();
+      reported = reported * motion * error;
+    }
+
+    MarkerFrameConfig config;
+    config.bundle.markers = {
+        MarkerSpec{"tag36h11", world.marker.id, world.marker.size, referenceTagPose()}};
+    MarkerFramePipeline pipeline(config);
+    int last_sighting = -1000, first_sighting = -1;
+    size_t checked = 0;
+    double worst = 0.0;
+    for (int k = 0; k <= steps; ++k) {
+      if (k % image_every == 0) {
+        const Eigen::Isometry3d odom_T_camera = odometry[k] * survey.mav_T_camera;
+        const ImageResult r =
+            pipeline.processImage(t0 + k * step, images[k / image_every], camera, &odom_T_camera);
+        if (r.sighting && (r.verdict == AlignmentFilter::Verdict::kAccepted ||
+                           r.verdict == AlignmentFilter::Verdict::kRestarted)) {
+          if (first_sighting < 0) first_sighting = k;
+          last_sighting = k;
+        }
+      }
+      if (pipeline.alignment().valid() && (k - last_sighting) * step <= 5.0 + 1e-9) {
+        const Eigen::Vector3d estimate =
+            (pipeline.alignment().hullTOdom() * odometry[k]).translation();
+        const double error = (estimate - hullTBase(k).translation()).norm();
+        worst = std::max(worst, error);
+        EXPECT_LT(error, 0.05) << "seed " << seed << " at " << k * step << " s";
+        ++checked;
       }
     }
-    if (pipeline.alignment().valid() && t - last_sighting <= 5.0) {
-      const Eigen::Vector3d estimate =
-          (pipeline.alignment().hullTOdom() * odomTBase(t)).translation();
-      const double error = (estimate - hullTBase(t).translation()).norm();
-      worst = std::max(worst, error);
-      EXPECT_LT(error, 0.05) << "at " << t - t0 << " s";
-      ++checked;
-    }
+    std::printf(
+        "seed %u: first sighting %.0f s after take-off; %zu sightings accepted, %zu poses "
+        "rejected; worst error %.3f m over %zu checks\n",
+        seed, first_sighting * step, pipeline.counters().accepted,
+        pipeline.counters().rejected_poses, worst, checked);
+    EXPECT_GT(pipeline.counters().accepted, 10u);
+    EXPECT_GT(checked, 150u);
   }
-  std::printf(
-      "first sighting %.1f s after take-off; %zu sightings accepted, %zu poses rejected; "
-      "worst error %.3f m over %zu checks\n",
-      first_sighting, pipeline.counters().accepted, pipeline.counters().rejected_poses, worst,
-      checked);
-  EXPECT_GT(pipeline.counters().accepted, 3u);
-  EXPECT_GT(checked, 50u);
 }

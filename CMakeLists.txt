@@ -37,6 +37,8 @@ endif()
 
 add_message_files(FILES
   DefectReport.msg
+  MarkerDetection.msg
+  MarkerDetectionArray.msg
   PingInfo.msg
   ProjectedSonarImage.msg
   ScaleEstimate.msg
@@ -519,4 +521,19 @@ hull_modelling_add_test(test_frames
     apriltag::apriltag ${APRILTAG_UTILS_LIBRARY})
 hull_modelling_add_benchmark(frames SOURCES bench/bench_frames.cpp
   LIBS hull_modelling_frames hull_modelling_sim)
+hull_modelling_add_executable(marker_frame
+  SOURCES src/nodes/marker_frame_node.cpp
+  LIBS hull_modelling_frames)
+hull_modelling_add_executable(goal_translator
+  SOURCES src/nodes/goal_translator_node.cpp
+  LIBS hull_modelling_frames)
+if(CATKIN_ENABLE_TESTING)
+  add_rostest_gtest(test_marker_frame_node test/integration/marker_frame.test
+    test/integration/test_marker_frame_node.cpp)
+  target_include_directories(test_marker_frame_node PRIVATE test)
+  target_link_libraries(test_marker_frame_node hull_modelling_frames hull_modelling_sim
+    opencv_core opencv_calib3d)
+  hull_modelling_use_ros(test_marker_frame_node)
+  add_dependencies(test_marker_frame_node marker_frame goal_translator)
+endif()
 # --- end of module: frames

@@ -270,10 +270,10 @@ hull_modelling_add_executable(lidar_odometry
 hull_modelling_add_executable(offline_model
   SOURCES src/tools/offline_model.cpp
   LIBS hull_modelling_odometry hull_modelling_tsdf hull_modelling_mesh hull_modelling_ros
-    CLI11::CLI11)
+    hull_modelling_frames CLI11::CLI11)
 hull_modelling_add_test(test_offline_model ROS
   SOURCES test/integration/test_offline_model.cpp
-  LIBS hull_modelling_sim_ros hull_modelling_tsdf)
+  LIBS hull_modelling_sim_ros hull_modelling_tsdf hull_modelling_frames opencv_core opencv_calib3d)
 if(TARGET test_offline_model)
   target_compile_definitions(test_offline_model PRIVATE
     OFFLINE_MODEL_EXE="$<TARGET_FILE:offline_model>")

@@ -97,16 +97,6 @@ WaypointTrajectory mavMission(const World& world, const HullWorldConfig& hull,
   auto add = [&w](const Eigen::Vector3d& p, double yaw, double hold = 0.0) {
     w.push_back(Waypoint{p, yaw, hold});
   };
-  // The reference marker first, as a real take-off would: a look at it from
-  // marker_look_distance, marker_look_angle round from its normal, facing it.
-  const Eigen::Isometry3d earth_T_tag = world.earth_T_hull * world.marker.hull_T_tag;
-  const Eigen::Vector3d into = earth_T_tag.linear().col(2);
-  const Eigen::Vector3d look =
-      earth_T_tag.translation() -
-      m.marker_look_distance *
-          (Eigen::AngleAxisd(m.marker_look_angle, Eigen::Vector3d::UnitZ()) * into);
-  const Eigen::Vector3d sight = earth_T_tag.translation() - look;
-  const double look_yaw = std::atan2(sight.y(), sight.x());
   if (world.name == "tank") {
     // Circles around the tank, facing its wall, starting from the ground.
     const double r = tank.radius + m.standoff;
@@ -136,7 +126,6 @@ WaypointTrajectory mavMission(const World& world, const HullWorldConfig& hull,
   add(pad + Eigen::Vector3d(0, 0, 3.0), -M_PI / 2, 1.0);
   const double z0 = m.heights.empty() ? 3.0 : m.heights.front();
   add({half + 12.0, 0.0, std::max(z0, ground + 3.0)}, -M_PI / 2);
-  if (m.marker_look_distance > 0) add(look, look_yaw, m.marker_look_hold);
   for (size_t k = 0; k < m.heights.size(); ++k) {
     const double z = m.heights[k];
     const bool aft = k % 2 == 0;

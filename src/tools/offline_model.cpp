@@ -16,6 +16,8 @@
 
 #include <rosbag/bag.h>
 #include <rosbag/view.h>
+#include <sensor_msgs/CameraInfo.h>
+#include <sensor_msgs/Image.h>
 #include <sensor_msgs/PointCloud2.h>
 #include <tf2/buffer_core.h>
 #include <tf2_eigen/tf2_eigen.h>
@@ -26,6 +28,7 @@
 #include "hull_modelling/common/progress.h"
 #include "hull_modelling/common/timing.h"
 #include "hull_modelling/common/trajectory.h"
+#include "hull_modelling/frames/marker_frame.h"
 #include "hull_modelling/mesh/refine.h"
 #include "hull_modelling/odometry/lidar_odometry.h"
 #include "hull_modelling/ros/point_cloud_conversions.h"
@@ -61,6 +64,11 @@ struct Options {
   bool icpAgainstTheMap() const {
     return poses.empty() ? tsdf && icp.enabled : icp_given && icp.enabled;
   }
+  /// The outputs in `hull` when the camera saw the reference marker.
+  bool hull = true;
+  std::string image_topic;        ///< empty: "/<robot>/camera/image_raw"
+  std::string camera_info_topic;  ///< empty: "/<robot>/camera/camera_info"
+  hm::frames::MarkerFrameConfig markers;
   bool refine = true;  ///< refine the mesh into OUT/mesh.ply
   hm::tools::RefineOptions refine_options;
   hm::mesh::RefineConfig refine_config;  ///< from refine_options, after parsing
@@ -227,6 +235,75 @@ std::optional<Eigen::Isometry3d> staticExtrinsic(rosbag::Bag& bag, const std::st
   }
 }
 
+/// hull_T_odom from the bag's camera images of the marker bundle along the
+/// odometry (the same frames pipeline as the marker_frame node, in message
+/// order), or nullopt with the reason.
+std::optional<Eigen::Isometry3d> alignToHull(rosbag::Bag& bag, const Options& options,
+                                             const hm::common::Trajectory& odometry,
+                                             std::string* why) {
+  rosbag::View infos(bag, rosbag::TopicQuery(options.camera_info_topic));
+  rosbag::View images(bag, rosbag::TopicQuery(options.image_topic));
+  if (images.size() == 0) {
+    *why = "no images on " + options.image_topic;
+    return std::nullopt;
+  }
+  std::optional<hm::frames::CameraModel> camera;
+  for (const rosbag::MessageInstance& m : infos) {
+    const auto info = m.instantiate<sensor_msgs::CameraInfo>();
+    if (!info) continue;
+    try {
+      camera = hm::frames::CameraModel::fromCameraInfo(
+          info->width, info->height, info->distortion_model, info->D, info->K.data());
+      break;
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "offline_model: warning: camera_info ignored: %s\n", e.what());
+    }
+  }
+  if (!camera) {
+    *why = "no usable camera_info on " + options.camera_info_topic;
+    return std::nullopt;
+  }
+  hm::frames::MarkerFramePipeline pipeline(options.markers);
+  hm::common::ProgressReporter progress("markers", images.size(), options.quiet);
+  std::optional<Eigen::Isometry3d> base_T_camera;
+  size_t unusable = 0;
+  for (const rosbag::MessageInstance& m : images) {
+    progress.increment();
+    const auto msg = m.instantiate<sensor_msgs::Image>();
+    if (!msg) continue;
+    if (!base_T_camera) {
+      base_T_camera = staticExtrinsic(bag, options.base_frame, msg->header.frame_id);
+      if (!base_T_camera) {
+        *why = "no " + options.base_frame + " <- " + msg->header.frame_id + " in /tf_static";
+        return std::nullopt;
+      }
+    }
+    const std::optional<hm::common::StampedPose> pose = odometry.at(msg->header.stamp.toSec());
+    if (!pose) continue;  // before the first or after the last sweep
+    try {
+      const hm::frames::GrayImage gray =
+          hm::frames::toGray(msg->width, msg->height, msg->encoding, msg->step, msg->data.data(),
+                             msg->data.size(), msg->is_bigendian);
+      const Eigen::Isometry3d odom_T_camera = pose->transform() * *base_T_camera;
+      pipeline.processImage(msg->header.stamp.toSec(), gray, *camera, &odom_T_camera);
+    } catch (const std::exception& e) {
+      if (++unusable <= 3)
+        std::fprintf(stderr, "offline_model: warning: image skipped: %s\n", e.what());
+    }
+  }
+  progress.finish();
+  const hm::frames::MarkerFramePipeline::Counters& c = pipeline.counters();
+  std::printf(
+      "markers: %zu images, %zu with the bundle, %zu poses (%zu rejected), %zu sightings "
+      "accepted, %zu rejected\n",
+      c.images, c.with_bundle, c.poses, c.rejected_poses, c.accepted, c.rejected_sightings);
+  if (!pipeline.alignment().valid()) {
+    *why = "no usable sighting of the reference marker on " + options.image_topic;
+    return std::nullopt;
+  }
+  return pipeline.alignment().hullTOdom();
+}
+
 /// Fuses the bag's sweeps into a TSDF along `trajectory` (base_link poses),
 /// each aligned to the TSDF first when `icp`, writes the mesh and the map, and
 /// returns the (corrected) base_link pose of every fused sweep.
@@ -311,6 +388,10 @@ int run(Options& options) {
     throw std::runtime_error("no bag file " + options.bag);
   }
   if (options.base_frame.empty()) options.base_frame = options.robot + "/base_link";
+  if (options.image_topic.empty()) options.image_topic = "/" + options.robot + "/camera/image_raw";
+  if (options.camera_info_topic.empty()) {
+    options.camera_info_topic = "/" + options.robot + "/camera/camera_info";
+  }
   std::filesystem::create_directories(options.out);
   rosbag::Bag bag(options.bag, rosbag::bagmode::Read);
   rosbag::View sweeps(bag, rosbag::TopicQuery(options.topic));
@@ -409,11 +490,28 @@ int run(Options& options) {
   const std::string tum = options.out + "/trajectory.tum";
   hm::common::writeTum(options.out + "/odometry.tum", odometry->trajectory());
   hm::common::writeTum(tum, odometry->trajectory());
+  // The shared frame: hull <- odom from the camera's sightings of the marker.
+  hm::common::Trajectory trajectory = odometry->trajectory();
+  std::string frame = options.robot + "/odom", why = "--no-hull";
+  if (options.hull) {
+    if (const auto hull_T_odom = alignToHull(bag, options, trajectory, &why)) {
+      hm::common::Trajectory in_hull;
+      for (const hm::common::StampedPose& p : trajectory.poses()) {
+        in_hull.push_back(
+            hm::common::StampedPose::fromTransform(p.stamp, *hull_T_odom * p.transform()));
+      }
+      trajectory = in_hull;
+      frame = "hull";
+    }
+  }
+  std::printf("outputs in %s%s\n", frame.c_str(),
+              frame == "hull" ? "" : (" (" + why + ")").c_str());
+  hm::common::writeTum(tum, trajectory);
   const bool icp = options.icpAgainstTheMap();
-  size_t final_poses = odometry->trajectory().size();
+  size_t final_poses = trajectory.size();
   if (options.tsdf) {
     const hm::common::Trajectory fused =
-        buildModel(bag, options, odometry->trajectory(), options.odometry.base_T_sensor, icp);
+        buildModel(bag, options, trajectory, options.odometry.base_T_sensor, icp);
     if (icp) {
       hm::common::writeTum(tum, fused);
       final_poses = fused.size();
@@ -455,6 +553,19 @@ int main(int argc, char** argv) {
                  "TUM file of base_link poses (ground truth or another system's) to fuse the "
                  "sweeps along, instead of the odometry");
   app.add_flag("--tsdf,!--no-tsdf", options.tsdf, "fuse the sweeps and mesh them");
+  app.add_flag("--hull,!--no-hull", options.hull,
+               "express trajectory.tum, the mesh and the map in hull when the camera saw the "
+               "reference marker (else in <robot>/odom, and said so)");
+  app.add_option("--image-topic", options.image_topic,
+                 "camera images (default /<robot>/camera/image_raw)");
+  app.add_option("--camera-info-topic", options.camera_info_topic,
+                 "the camera's calibration (default /<robot>/camera/camera_info)");
+  hm::frames::MarkerSpec& reference = options.markers.bundle.markers.front();
+  app.add_option("--marker-family", reference.family, "the reference marker's family");
+  app.add_option("--marker-id", reference.id, "the reference marker's id")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--marker-size", reference.size, "m, the reference marker's black square")
+      ->check(CLI::PositiveNumber);
   app.add_option("--voxel-size", options.voxel_size, "m, TSDF voxel size")
       ->check(CLI::Range(0.01, 5.0));
   app.add_option("--voxels-per-side", options.voxels_per_side, "voxels along a block side")

@@ -9,7 +9,10 @@
 #include <gtest/gtest.h>
 #include <rosbag/bag.h>
 #include <rosbag/view.h>
+#include <sensor_msgs/CameraInfo.h>
+#include <sensor_msgs/Image.h>
 #include <sensor_msgs/PointCloud2.h>
+#include <tf2_msgs/TFMessage.h>
 
 #include "hull_modelling/common/ply_io.h"
 #include "hull_modelling/common/trajectory.h"
@@ -17,6 +20,7 @@
 #include "hull_modelling/sim/world.h"
 #include "hull_modelling/tsdf/io.h"
 #include "test_support.h"
+#include "unit/frames/frames_test_support.h"
 
 using namespace hull_modelling;
 using hull_modelling::test::TempDir;
@@ -95,6 +99,11 @@ TEST_F(OfflineModel, WritesOneBaseLinkPosePerSweepWithTheSweepStamps) {
   const ToolRun r = run("--bag " + bag_ + " --out " + out.path() + " --quiet");
   ASSERT_EQ(r.status, 0) << r.output;
   EXPECT_NE(r.output.find("20 sweeps:"), std::string::npos) << r.output;
+  // The camera saw no marker in 2 s on the quay: the outputs stay in the odometry frame.
+  EXPECT_NE(r.output.find("outputs in mav/odom (no usable sighting of the reference marker on "
+                          "/mav/camera/image_raw)"),
+            std::string::npos)
+      << r.output;
   EXPECT_NE(r.output.find("0 skipped"), std::string::npos) << r.output;
   // No temporary file left behind; the MAV never climbs in 2 s, so the model is empty.
   std::vector<std::string> files = out.list();
@@ -173,6 +182,79 @@ TEST_F(OfflineModel, WithoutTfStaticUsesTheIdentityAndSkipsAMalformedSweep) {
   EXPECT_NE(r.output.find("malformed"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("1 skipped"), std::string::npos) << r.output;
   EXPECT_EQ(common::readTum(out.file("model/trajectory.tum")).size(), sweeps - 1);
+  EXPECT_NE(r.output.find("outputs in mav/odom (no images on /mav/camera/image_raw)"),
+            std::string::npos)
+      << r.output;
+}
+
+// The bag's sweeps with images of the reference marker rendered where a known
+// hull_T_odom puts the camera along the odometry (deterministic: a first run
+// gives it): trajectory.tum comes out in hull, that alignment applied to the
+// odometry, as the frames pipeline finds it.
+TEST_F(OfflineModel, ExpressesTheOutputsInHullWhenTheCameraSeesTheMarker) {
+  TempDir out;
+  ASSERT_EQ(run("--bag " + bag_ + " --out " + out.file("first") + " --quiet --no-tsdf").status, 0);
+  const common::Trajectory odometry = common::readTum(out.file("first/odometry.tum"));
+  const std::vector<ros::Time> stamps = sweepStamps(bag_);
+  ASSERT_EQ(odometry.size(), stamps.size());
+  const sim::SurveyConfig c;  // the camera mount of the simulated MAV
+  const frames::CameraModel camera = test::pinhole(640, 480, 500.0);
+  const Eigen::Isometry3d hull_T_odom =
+      test::lookAt(Eigen::Vector3d(1.3, -1.9, 0.2), Eigen::Vector3d(0.1, 0.0, 0.0)) *
+      (odometry.poses()[2].transform() * c.mav_T_camera).inverse();
+  frames::MarkerSpec marker;
+  marker.hull_T_tag = frames::referenceTagPose();
+  const std::string path = out.file("marker.bag");
+  {
+    rosbag::Bag in(bag_, rosbag::bagmode::Read);
+    rosbag::Bag bag(path, rosbag::bagmode::Write);
+    for (const auto& m : rosbag::View(
+             in, rosbag::TopicQuery(std::vector<std::string>{"/ouster/points", "/tf_static"}))) {
+      bag.write(m.getTopic(), m.getTime(), m);
+    }
+    for (size_t i = 2; i < stamps.size(); i += 6) {
+      const Eigen::Isometry3d hull_T_camera =
+          hull_T_odom * odometry.poses()[i].transform() * c.mav_T_camera;
+      const frames::GrayImage image =
+          test::renderMarkers({marker}, camera, hull_T_camera, 1.0, 3, static_cast<uint32_t>(i));
+      sensor_msgs::Image msg;
+      msg.header.stamp = stamps[i];
+      msg.header.frame_id = "mav/camera_optical";
+      msg.width = image.width;
+      msg.height = image.height;
+      msg.encoding = "mono8";
+      msg.step = image.width;
+      msg.data = image.data;
+      bag.write("/mav/camera/image_raw", msg.header.stamp, msg);
+      sensor_msgs::CameraInfo info;
+      info.header = msg.header;
+      info.width = image.width;
+      info.height = image.height;
+      info.distortion_model = "plumb_bob";
+      info.D = {0, 0, 0, 0, 0};
+      info.K = {camera.fx, 0, camera.cx, 0, camera.fy, camera.cy, 0, 0, 1};
+      bag.write("/mav/camera/camera_info", msg.header.stamp, info);
+    }
+  }
+  const ToolRun r = run("--bag " + path + " --out " + out.file("model") + " --quiet --no-tsdf");
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("outputs in hull"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("3 sightings accepted"), std::string::npos) << r.output;
+  const common::Trajectory in_hull = common::readTum(out.file("model/trajectory.tum"));
+  const common::Trajectory in_odom = common::readTum(out.file("model/odometry.tum"));
+  ASSERT_EQ(in_hull.size(), in_odom.size());
+  for (size_t i = 0; i < in_hull.size(); ++i) {
+    const Eigen::Isometry3d expected = hull_T_odom * in_odom.poses()[i].transform();
+    EXPECT_LT((in_hull.poses()[i].transform().translation() - expected.translation()).norm(), 0.02)
+        << i;
+  }
+  // Asked to stay in the odometry frame, it does.
+  const ToolRun odom =
+      run("--bag " + path + " --out " + out.file("odom") + " --quiet --no-tsdf --no-hull");
+  ASSERT_EQ(odom.status, 0) << odom.output;
+  EXPECT_NE(odom.output.find("outputs in mav/odom (--no-hull)"), std::string::npos) << odom.output;
+  EXPECT_EQ(test::readText(out.file("odom/trajectory.tum")),
+            test::readText(out.file("odom/odometry.tum")));
 }
 
 TEST(OfflineModelTsdf, FusesAlongGivenPosesIntoAMapWhoseSurfaceIsTheQuay) {

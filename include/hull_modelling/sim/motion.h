@@ -66,13 +66,6 @@ struct MissionConfig {
   std::vector<double> depths = {1.5, 3.0};        ///< AUV: pass depths below the water, m
   double max_speed = 2.0;                         ///< MAV, m/s
   double auv_max_speed = 0.5;                     ///< m/s
-  /// MAV on the ship: after take-off and round the bow, a look at the reference
-  /// marker from this far (m; 0 = none), this far round from its normal towards
-  /// the bow (rad: an oblique view fixes the marker's pose, a frontal one
-  /// hardly), held for this long (s). The tank's take-off faces its marker.
-  double marker_look_distance = 3.0;
-  double marker_look_angle = 0.6;
-  double marker_look_hold = 3.0;
 };
 
 /// The MAV's mission in `earth`: take off from the ground, climb, fly raster

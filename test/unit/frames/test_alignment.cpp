@@ -119,31 +119,44 @@ TEST(Alignment, WeighsSightingsByInformationAndAge) {
   EXPECT_NEAR(fading.hullTOdom().translation().z(), 0.1 * 100.0 / (100.0 + 1.0 / 0.11), 2e-3);
 }
 
-// The simulated MAV flight in a calm harbour (the mission looks at the marker
-// after rounding the bow, then flies its passes) with a drifting odometry: with
-// hull_T_odom from the sightings of its camera, the robot's position in `hull`
-// is within 5 cm of the truth wherever a sighting was made in the last 5 s,
-// for three drifts.
+// A simulated MAV flight in a calm harbour past the marker with a drifting
+// odometry: with hull_T_odom from the sightings of its camera, the robot's
+// position in `hull` is within 5 cm of the truth wherever a sighting was made in
+// the last 5 s, for three drifts. The flight: in from 12 m, an oblique look from
+// 3.5 m, along the side at 4 m, back past the marker, and away.
 TEST(Alignment, SimulatedFlightWithDriftingOdometry) {
   sim::SurveyConfig survey;
   survey.motion.stopWaves();
   const sim::World world = sim::makeWorld(survey);
   const double t0 = survey.start_time, step = 0.1;
-  const sim::WaypointTrajectory mission =
-      sim::mavMission(world, survey.hull, survey.tank, survey.mission, t0);
-  const int steps = static_cast<int>((std::min(mission.endTime(), t0 + 90.0) - t0) / step);
+  const Eigen::Isometry3d earth_T_tag = world.earth_T_hull * world.marker.hull_T_tag;
+  const Eigen::Vector3d centre = earth_T_tag.translation();
+  const Eigen::Vector3d out = -earth_T_tag.linear().col(2);   // from the side, outwards
+  const Eigen::Vector3d along = earth_T_tag.linear().col(0);  // along the ship
+  const double facing = std::atan2(-out.y(), -out.x());
+  auto at = [&](double a, double o, double hold = 0.0) {
+    return sim::Waypoint{centre + a * along + o * out, facing, hold};
+  };
+  sim::WaypointTrajectory::Limits limits;
+  limits.max_speed = 1.5;
+  limits.tilt_with_acceleration = true;
+  const sim::WaypointTrajectory mission(
+      {at(10.0, 12.0, 1.0), at(2.5, 2.6, 2.0), at(-6.0, 4.0), at(-12.0, 4.0, 1.0),
+       at(-2.5, 2.8, 2.0), at(8.0, 8.0), at(20.0, 8.0)},
+      limits, t0);
+  const int steps = static_cast<int>((mission.endTime() - t0) / step);
   auto hullTBase = [&](int k) {
     const double t = t0 + k * step;
     return sim::earthTHull(world, survey.motion, t).inverse() * mission.state(t).pose;
   };
-  // The camera's images (1 Hz), rendered once.
+  // The camera's images (2 Hz), rendered once.
   sim::RayCaster caster(world);
   sim::CameraConfig camera_config = survey.mav_camera;
   camera_config.encoding = "mono8";
   const sim::CameraRenderer renderer(caster, camera_config);
   const CameraModel camera =
       test::pinhole(camera_config.width, camera_config.height, camera_config.fx);
-  const int image_every = static_cast<int>(std::lround(1.0 / (survey.mav_camera_rate * step)));
+  const int image_every = 5;  // 2 images per second
   std::vector<GrayImage> images;
   for (int k = 0; k <= steps; k += image_every) {
     const double t = t0 + k * step;
@@ -204,11 +217,11 @@ TEST(Alignment, SimulatedFlightWithDriftingOdometry) {
       }
     }
     std::printf(
-        "seed %u: first sighting %.0f s after take-off; %zu sightings accepted, %zu poses "
-        "rejected; worst error %.3f m over %zu checks\n",
+        "seed %u: first sighting %.0f s in; %zu sightings accepted, %zu poses rejected; worst "
+        "error %.3f m over %zu checks\n",
         seed, first_sighting * step, pipeline.counters().accepted,
         pipeline.counters().rejected_poses, worst, checked);
-    EXPECT_GT(pipeline.counters().accepted, 10u);
-    EXPECT_GT(checked, 150u);
+    EXPECT_GE(pipeline.counters().accepted, 5u);
+    EXPECT_GT(checked, 100u);
   }
 }

@@ -551,6 +551,14 @@ class TsdfMapperNode {
       }
     }
     if (samples.empty()) {
+      if (!tf_buffer_->_frameExists(config_.world_frame)) {
+        // Nothing on tf names the map frame yet: for hull, no marker sighting.
+        skip(&waiting_for_world_, "waiting for " + config_.world_frame + ": no " +
+                                      config_.world_frame +
+                                      " on tf yet (marker_frame publishes it once the camera "
+                                      "has seen the reference marker); sweep dropped");
+        return;
+      }
       skip(&dropped_no_tf_, "no transform " + config_.world_frame + " <- " + frame + " at " +
                                 std::to_string(stamp) + " (" + error + "); sweep dropped");
       return;
@@ -855,10 +863,15 @@ class TsdfMapperNode {
     diagnostic_msgs::DiagnosticStatus s;
     s.name = ros::this_node::getName() + ": mapping";
     const size_t no_tf = dropped_no_tf_;
-    s.level = no_tf > reported_no_tf_ ? diagnostic_msgs::DiagnosticStatus::WARN
-                                      : diagnostic_msgs::DiagnosticStatus::OK;
-    s.message = no_tf > reported_no_tf_ ? "sweeps dropped without tf" : "ok";
+    const size_t waiting = waiting_for_world_;
+    s.level = no_tf > reported_no_tf_ || waiting > reported_waiting_
+                  ? diagnostic_msgs::DiagnosticStatus::WARN
+                  : diagnostic_msgs::DiagnosticStatus::OK;
+    s.message = waiting > reported_waiting_ ? "waiting for " + config_.world_frame
+                : no_tf > reported_no_tf_   ? "sweeps dropped without tf"
+                                            : "ok";
     reported_no_tf_ = no_tf;
+    reported_waiting_ = waiting;
     auto add = [&](const std::string& key, size_t value) {
       s.values.push_back(keyValue(key, std::to_string(value)));
     };
@@ -868,6 +881,7 @@ class TsdfMapperNode {
     add("below_height", below_height_);
     add("dropped_busy", droppedBusy());
     add("dropped_no_tf", no_tf);
+    add("dropped_waiting_for_world_frame", waiting);
     add("skipped_malformed", skipped_malformed_);
     add("failed", failed_);
     add("time_jumps", time_jumps_);
@@ -959,6 +973,7 @@ class TsdfMapperNode {
   ros::Time last_now_;
 
   std::atomic<size_t> received_{0}, handled_{0}, integrated_{0}, below_height_{0};
+  std::atomic<size_t> waiting_for_world_{0};  ///< sweeps dropped before world_frame existed
   std::atomic<size_t> dropped_no_tf_{0}, skipped_malformed_{0}, failed_{0}, time_jumps_{0};
   std::atomic<size_t> points_integrated_{0}, blocks_{0}, triangles_{0}, esdf_blocks_{0};
   std::atomic<size_t> whole_meshes_{0};     ///< shape_msgs/Mesh built for ~mesh
@@ -969,7 +984,7 @@ class TsdfMapperNode {
   std::vector<double> times_, mesh_times_, esdf_times_;
   std::mutex status_mutex_;
   ros::WallTime last_status_;
-  size_t reported_no_tf_ = 0;
+  size_t reported_no_tf_ = 0, reported_waiting_ = 0;
 };
 
 }  // namespace

@@ -452,6 +452,15 @@ size_t TsdfMapperNode::triangles_ = 0;
 
 // The tests run in this order and share the node's state.
 
+// Before anything names `hull` on tf (no marker sighting yet), a sweep is
+// dropped and counted as waiting for the map frame, not as a missing transform.
+TEST_F(TsdfMapperNode, ASweepBeforeHullExistsIsCountedAsWaitingForIt) {
+  const Counters c = publish(replay_->sweeps.front());
+  EXPECT_EQ(c.at("dropped_waiting_for_world_frame"), 1u);
+  EXPECT_EQ(c.at("dropped_no_tf"), 0u);
+  EXPECT_EQ(c.at("integrated"), 0u);
+}
+
 TEST_F(TsdfMapperNode, MeshesTheReplayedSurveyOnTheTrueStructure) {
   ASSERT_GT(points_->getNumSubscribers(), 0u) << "the node does not subscribe to /ouster/points";
   ASSERT_GE(replay_->sweeps.size(), 15u);
@@ -459,16 +468,17 @@ TEST_F(TsdfMapperNode, MeshesTheReplayedSurveyOnTheTrueStructure) {
   // (z = 0 of `hull`): with height_threshold -1 counted from there everything
   // is integrated; counted from z = 0 nothing would be.
   size_t sweeps = 0;
+  const Counters start = status_->latest();  // the sweep that waited for hull
   for (const sensor_msgs::PointCloud2& sweep : replay_->sweeps) {
     publishTfUntil(sweep.header.stamp.toSec() + 0.15);
     const Counters c = publish(sweep);
     ++sweeps;
-    ASSERT_EQ(c.at("handled"), sweeps);
+    ASSERT_EQ(c.at("handled"), start.at("handled") + sweeps);
     EXPECT_EQ(c.at("integrated"), sweeps) << "sweep " << sweeps - 1;
   }
   publishTfUntil(1e12);
   const Counters c = status_->latest();
-  EXPECT_EQ(c.at("received"), sweeps);
+  EXPECT_EQ(c.at("received"), start.at("received") + sweeps);
   EXPECT_EQ(c.at("dropped_busy"), 0u);
   EXPECT_EQ(c.at("dropped_no_tf"), 0u);
   EXPECT_EQ(c.at("below_height"), 0u);

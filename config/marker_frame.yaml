@@ -20,7 +20,7 @@ warning_period: 5.0      # s between repeats of a throttled warning
 # all zero being the reference marker's own pose.
 reference_family: tag36h11   # libapriltag family or OpenCV ArUco dictionary (DICT_4X4_50, ...)
 reference_id: 0
-reference_size: 0.4          # m, side of the black square
+reference_size: 0.4          # m, side of the black square (the simulator's)
 markers: []                  # e.g. [{id: 1, size: 0.3, xyz: [0.0, 0.0, -2.0], rpy: [0.0, 0.0, 0.0]}]
 
 # --- detection (DetectorConfig)

@@ -318,11 +318,18 @@ World makeHullWorld(const HullWorldConfig& c) {
              Material::kSuperstructure);
 
   // The marker on the starboard side, upright on a bracket with its rows along
-  // the ship (so that `hull` has the ship's axes), 2.5 cm off the flared shell
-  // at its centre and clear of it at its top edge.
+  // the ship (so that `hull` has the ship's axes), 2 cm clear of the flared and
+  // curved shell behind any part of the plate.
   const double xm = c.marker_x, zm = c.marker_height;
+  const double plate = 0.5 * c.marker_size * 10.0 / 8.0;
+  double clearance = 0.0;
+  for (double dx : {-plate, 0.0, plate}) {
+    for (double dz : {-plate, 0.0, plate}) {
+      clearance = std::max(clearance, halfBreadth(xm + dx, zm + dz) - halfBreadth(xm, zm));
+    }
+  }
   const Eigen::Vector3d outward(0.0, -1.0, 0.0);
-  const Eigen::Vector3d centre(xm, -halfBreadth(xm, zm) - 0.025, zm);
+  const Eigen::Vector3d centre(xm, -halfBreadth(xm, zm) - clearance - 0.02, zm);
   const Eigen::Isometry3d ship_T_tag =
       addMarkerPlate(&b, centre, outward, Eigen::Vector3d::UnitX(), c.marker_size);
   world.marker.id = c.marker_id;

@@ -266,7 +266,7 @@ std::optional<Eigen::Isometry3d> alignToHull(rosbag::Bag& bag, const Options& op
   hm::frames::MarkerFramePipeline pipeline(options.markers);
   hm::common::ProgressReporter progress("markers", images.size(), options.quiet);
   std::optional<Eigen::Isometry3d> base_T_camera;
-  size_t unusable = 0;
+  size_t unusable = 0, rejected = 0;
   for (const rosbag::MessageInstance& m : images) {
     progress.increment();
     const auto msg = m.instantiate<sensor_msgs::Image>();
@@ -285,7 +285,12 @@ std::optional<Eigen::Isometry3d> alignToHull(rosbag::Bag& bag, const Options& op
           hm::frames::toGray(msg->width, msg->height, msg->encoding, msg->step, msg->data.data(),
                              msg->data.size(), msg->is_bigendian);
       const Eigen::Isometry3d odom_T_camera = pose->transform() * *base_T_camera;
-      pipeline.processImage(msg->header.stamp.toSec(), gray, *camera, &odom_T_camera);
+      const hm::frames::ImageResult r =
+          pipeline.processImage(msg->header.stamp.toSec(), gray, *camera, &odom_T_camera);
+      if (r.pose.markers > 0 && !r.pose.valid && ++rejected <= 3) {
+        std::fprintf(stderr, "offline_model: marker pose at %.3f rejected: %s (%.1f m)\n",
+                     msg->header.stamp.toSec(), r.pose.reason.c_str(), r.pose.distance);
+      }
     } catch (const std::exception& e) {
       if (++unusable <= 3)
         std::fprintf(stderr, "offline_model: warning: image skipped: %s\n", e.what());

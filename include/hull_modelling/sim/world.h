@@ -84,7 +84,7 @@ struct HullWorldConfig {
   double far_quay_distance = 45.0;  ///< the quay across the basin, from the starboard side, m
   double water_depth = 12.0;        ///< seabed below the still water, m
   int marker_id = 0;
-  double marker_size = 0.4;
+  double marker_size = 0.4;    ///< m, side of the black square
   double marker_x = 0.0;       ///< along the ship, m from midships
   double marker_height = 1.5;  ///< above the waterline, m (on the starboard side)
 };
@@ -94,7 +94,7 @@ struct TankWorldConfig {
   double height = 20.0;
   int segments = 180;  ///< around the circumference
   int marker_id = 0;
-  double marker_size = 0.4;
+  double marker_size = 0.4;  ///< m, side of the black square
   double marker_azimuth = -1.5707963267948966;  ///< angle around the tank axis, rad
   double marker_height = 1.5;                   ///< above the ground, m
 };

@@ -89,7 +89,9 @@ TEST(MarkerPose, ReferenceConventionMatchesTheSimulatedStructures) {
 // ambiguous or ill-conditioned (frontal views from 3 m on: a tag of 0.4 m seen
 // square on fixes its tilt poorly).
 TEST(MarkerPose, SimulatedViewsFromOneToSixMetres) {
-  const sim::World world = sim::makeHullWorld();
+  sim::HullWorldConfig hull;
+  hull.marker_size = 0.4;
+  const sim::World world = sim::makeHullWorld(hull);
   sim::RayCaster caster(world);
   caster.setState(world.earth_T_hull, world.water_level);
   sim::CameraConfig config;

@@ -24,8 +24,9 @@ TEST(HullWorld, DimensionsAndMarker) {
   // The marker is the origin of `hull`: 1.5 m above the waterline on starboard.
   const Eigen::Vector3d m = w.earth_T_hull.translation();
   EXPECT_NEAR(m.z(), config.marker_height, 0.01);
-  // The plate stands upright, 2.5 cm off the flared shell.
-  EXPECT_NEAR(m.y(), -0.5 * config.beam * (1 + 0.05 * 1.5 / 4.0) - 0.025, 1e-3);
+  // The plate stands upright, 2 cm clear of the flared shell at its top edge.
+  const double top = 0.5 * config.marker_size * 10.0 / 8.0;
+  EXPECT_NEAR(m.y(), -0.5 * config.beam * (1 + 0.05 * (1.5 + top) / 4.0) - 0.02, 1e-3);
   // Tag z points into the hull (+y in ship axes), tag x along the ship, y down.
   const Eigen::Matrix3d r = w.marker.hull_T_tag.linear();
   EXPECT_GT(r.col(2).y(), 1.0 - 1e-12);
@@ -47,13 +48,15 @@ TEST(RayCaster, HitsTheHullSideAtTheAnalyticRange) {
   EXPECT_TRUE(h.on_structure);
   EXPECT_NEAR(h.local_point.norm(), 0.0, 1e-4);
   EXPECT_LT(h.normal.y(), -0.99);
-  // 0.6 m forward of the plate: the shell, 2.5 cm further (the sides are
-  // straight along the ship there).
+  // Beside the plate: the shell, that much further (the sides are straight
+  // along the ship there).
   const RayHit s =
       caster.cast(marker + Eigen::Vector3d(0.6, -10, 0), Eigen::Vector3d(0, 1, 0), 0.0, 100.0);
   ASSERT_TRUE(s.hit);
   EXPECT_EQ(s.material, Material::kHull);
-  EXPECT_NEAR(s.distance, 10.025, 0.005);
+  const HullWorldConfig config;
+  const double top = 0.5 * config.marker_size * 10.0 / 8.0;
+  EXPECT_NEAR(s.distance, 10.02 + 0.5 * config.beam * 0.05 * top / 4.0, 0.005);
 }
 
 TEST(RayCaster, FollowsTheStructurePoseAndStopsAtWater) {

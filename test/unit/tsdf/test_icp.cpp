@@ -397,9 +397,12 @@ TEST(TsdfIcpDrift, CorrectsADriftingTrajectoryAlongTheHull) {
   lc.columns = 512;
   const sim::LidarSimulator lidar(caster, lc);
   const double t0 = 100.0, speed = 2.0;
-  // `hull` has its origin at the marker on the starboard side, 1.5 m above the water.
+  // 8.02 m outside the shell at midships (the marker, the origin of `hull`,
+  // stands on a bracket off it), 4 m above the water, facing the hull (+y).
+  const double shell = -sim::hullHalfBreadth(hull, 0.0, 1.5) - 8.02;
   const Isometry3d earth_T_start =
-      world.earth_T_hull * pose({25.0, -8.0, 2.5}, M_PI / 2);  // facing the hull (+y)
+      world.earth_T_hull *
+      pose({25.0, shell - world.earth_T_hull.translation().y(), 2.5}, M_PI / 2);
   auto truth = [&](double t) {
     return earth_T_start * pose({0.0, -speed * (t - t0), 0.0}, 0.0);  // +x in hull is -y here
   };

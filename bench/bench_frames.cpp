@@ -14,19 +14,6 @@
 
 using namespace hull_modelling;
 
-namespace {
-
-Eigen::Isometry3d lookAt(const Eigen::Vector3d& eye, const Eigen::Vector3d& target) {
-  const Eigen::Vector3d z = (target - eye).normalized();
-  const Eigen::Vector3d x = (-Eigen::Vector3d::UnitZ()).cross(z).normalized();
-  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
-  t.linear() << x, z.cross(x), z;
-  t.translation() = eye;
-  return t;
-}
-
-}  // namespace
-
 int main() {
   const sim::World world = sim::makeHullWorld();
   sim::RayCaster caster(world);
@@ -61,7 +48,7 @@ int main() {
     for (double distance : {2.0, 4.0, 8.0}) {
       const Eigen::Vector3d eye =
           centre + distance * (Eigen::AngleAxisd(0.5, Eigen::Vector3d::UnitZ()) * out);
-      const sim::CameraImage image = renderer.render(lookAt(eye, centre), 1);
+      const sim::CameraImage image = renderer.render(sim::opticalLookAt(eye, centre), 1);
       const frames::GrayImage gray{static_cast<int>(image.width), static_cast<int>(image.height),
                                    image.data};
       frames::MarkerFramePipeline pipeline(config);

@@ -649,5 +649,15 @@ CameraImage CameraRenderer::render(const Eigen::Isometry3d& earth_T_camera_optic
   return image;
 }
 
+Eigen::Isometry3d opticalLookAt(const Eigen::Vector3d& eye, const Eigen::Vector3d& target,
+                                const Eigen::Vector3d& up) {
+  const Eigen::Vector3d z = (target - eye).normalized();
+  const Eigen::Vector3d x = z.cross(up).normalized();
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+  pose.linear() << x, z.cross(x), z;
+  pose.translation() = eye;
+  return pose;
+}
+
 }  // namespace sim
 }  // namespace hull_modelling

@@ -73,6 +73,11 @@ struct CameraConfig {
   double horizontalFov() const;
 };
 
+/// Pose of an optical frame (z forward, x right, y down) at `eye` looking at
+/// `target`, image rows downwards (towards -up).
+Eigen::Isometry3d opticalLookAt(const Eigen::Vector3d& eye, const Eigen::Vector3d& target,
+                                const Eigen::Vector3d& up = Eigen::Vector3d::UnitZ());
+
 /// An image as sensor_msgs/Image holds it: row-major, `step` bytes per row.
 struct CameraImage {
   uint32_t width = 0;

@@ -94,7 +94,7 @@ struct TankWorldConfig {
   double height = 20.0;
   int segments = 180;  ///< around the circumference
   int marker_id = 0;
-  double marker_size = 0.4;  ///< m, side of the black square
+  double marker_size = 0.4;                     ///< m, side of the black square
   double marker_azimuth = -1.5707963267948966;  ///< angle around the tank axis, rad
   double marker_height = 1.5;                   ///< above the ground, m
 };

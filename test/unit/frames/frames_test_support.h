@@ -18,17 +18,9 @@
 namespace hull_modelling {
 namespace test {
 
-/// A look-at pose: the optical frame at `eye` looking at `target`, image rows
-/// along `down`'s direction as far as possible.
-inline Eigen::Isometry3d lookAt(const Eigen::Vector3d& eye, const Eigen::Vector3d& target,
-                                const Eigen::Vector3d& down = -Eigen::Vector3d::UnitZ()) {
-  const Eigen::Vector3d z = (target - eye).normalized();
-  const Eigen::Vector3d x = down.cross(z).normalized();
-  const Eigen::Vector3d y = z.cross(x);
-  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
-  t.linear() << x, y, z;
-  t.translation() = eye;
-  return t;
+/// The optical frame at `eye` looking at `target`, rows downwards.
+inline Eigen::Isometry3d lookAt(const Eigen::Vector3d& eye, const Eigen::Vector3d& target) {
+  return sim::opticalLookAt(eye, target);
 }
 
 inline frames::CameraModel pinhole(int width, int height, double f) {

@@ -18,18 +18,6 @@ using namespace hull_modelling::sim;
 
 namespace {
 
-// Pose of an optical frame at `eye` looking at `target`, image rows downwards.
-Eigen::Isometry3d lookAt(const Eigen::Vector3d& eye, const Eigen::Vector3d& target,
-                         const Eigen::Vector3d& up = Eigen::Vector3d::UnitZ()) {
-  const Eigen::Vector3d z = (target - eye).normalized();
-  const Eigen::Vector3d x = z.cross(up).normalized();
-  const Eigen::Vector3d y = z.cross(x);
-  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
-  pose.linear() << x, y, z;
-  pose.translation() = eye;
-  return pose;
-}
-
 struct Detection {
   int id = -1;
   int hamming = 0;
@@ -145,7 +133,7 @@ void expectMarkerDetected(const World& world, const Eigen::Vector3d& eye_offset_
   const CameraRenderer camera(caster, config);
   const Eigen::Isometry3d earth_T_tag = world.earth_T_hull * world.marker.hull_T_tag;
   const Eigen::Vector3d centre = earth_T_tag.translation();
-  const Eigen::Isometry3d earth_T_camera = lookAt(centre + eye_offset_in_earth, centre);
+  const Eigen::Isometry3d earth_T_camera = opticalLookAt(centre + eye_offset_in_earth, centre);
   const CameraImage image = camera.render(earth_T_camera, 3);
   const std::vector<Detection> found = detectTags(image, config, world.marker.size);
   ASSERT_EQ(found.size(), 1u);
@@ -259,7 +247,7 @@ TEST(CameraMarker, PixelShowsTheCellOfTheBitPattern) {
           earth_T_tag * Eigen::Vector3d((col - 4.5) * cell, (row - 4.5) * cell, 0);
       // From 2 m in front (along -z of the tag), slightly above.
       const Eigen::Vector3d eye = p + earth_T_tag.linear() * Eigen::Vector3d(0, -0.3, -2.0);
-      const CameraImage image = camera.render(lookAt(eye, p), 1);
+      const CameraImage image = camera.render(opticalLookAt(eye, p), 1);
       const uint8_t value = image.at(16, 16);
       if (truth->buf[row * truth->stride + col] < 128) {
         EXPECT_LT(value, 60) << "cell " << row << "," << col;
@@ -285,15 +273,15 @@ TEST(CameraRenderer, OpenSkyAndWaterHaveTheirColours) {
   const CameraRenderer camera(caster, config);
   // Straight up from 30 m off starboard: the zenith colour of the sky.
   const Eigen::Vector3d eye(0.0, -30.0, 5.0);
-  const CameraImage up =
-      camera.render(lookAt(eye, eye + Eigen::Vector3d::UnitZ(), Eigen::Vector3d::UnitX()), 1);
+  const CameraImage up = camera.render(
+      opticalLookAt(eye, eye + Eigen::Vector3d::UnitZ(), Eigen::Vector3d::UnitX()), 1);
   for (int k = 0; k < 3; ++k)
     EXPECT_EQ(up.at(320, 240, k), camera.toneMap(config.sky_zenith[k])) << "channel " << k;
   // Looking out to sea past the end of the basin, 11 deg up: the top row is sky
   // of the analytic gradient (horizon colour blended towards the zenith with the
   // root of the ray's height), whiter nearer the horizon (row 339.5).
   const Eigen::Vector3d sea_eye(140.0, -30.0, 5.0);
-  const Eigen::Isometry3d outwards = lookAt(sea_eye, sea_eye + Eigen::Vector3d(1, 0, 0.2));
+  const Eigen::Isometry3d outwards = opticalLookAt(sea_eye, sea_eye + Eigen::Vector3d(1, 0, 0.2));
   const CameraImage out = camera.render(outwards, 1);
   for (int u : {0, 320, 639}) {
     const Eigen::Vector3d ray = outwards.linear() * camera.pixelRay(u, 0);
@@ -303,8 +291,8 @@ TEST(CameraRenderer, OpenSkyAndWaterHaveTheirColours) {
   }
   EXPECT_GT(out.at(320, 330, 0), out.at(320, 0, 0) + 20);
   // Straight down: the water, dark and blue-green.
-  const CameraImage down =
-      camera.render(lookAt(eye, eye - Eigen::Vector3d::UnitZ(), Eigen::Vector3d::UnitX()), 1);
+  const CameraImage down = camera.render(
+      opticalLookAt(eye, eye - Eigen::Vector3d::UnitZ(), Eigen::Vector3d::UnitX()), 1);
   const uint8_t r = down.at(320, 240, 0), g = down.at(320, 240, 1), b = down.at(320, 240, 2);
   EXPECT_LT(r, g);
   EXPECT_LT(g, b + 30);
@@ -325,7 +313,7 @@ TEST(CameraRenderer, CentrePixelShowsTheSurfaceItsRayHits) {
   const CameraRenderer camera(caster, config);
   const Eigen::Vector3d target = world.earth_T_hull * Eigen::Vector3d(3.0, 0.0, 0.3);
   const Eigen::Vector3d eye = target + Eigen::Vector3d(0, -6, 0);
-  const Eigen::Isometry3d pose = lookAt(eye, target);
+  const Eigen::Isometry3d pose = opticalLookAt(eye, target);
   const CameraImage image = camera.render(pose, 1);
   const Eigen::Vector3d ray = pose.linear() * camera.pixelRay(320, 240);
   const RayHit hit = caster.cast(eye, ray, 0.05, 200.0, WaterMode::kStop);
@@ -348,7 +336,8 @@ TEST(CameraTexture, HullViewIsRichInCorners) {
   const CameraRenderer camera(caster, config);
   // 4 m off the starboard side, 15 m forward of the marker: the hull fills the view.
   const Eigen::Vector3d target = world.earth_T_hull * Eigen::Vector3d(15.0, 0.0, 0.5);
-  const CameraImage hull = camera.render(lookAt(target + Eigen::Vector3d(0, -4, 0), target), 1);
+  const CameraImage hull =
+      camera.render(opticalLookAt(target + Eigen::Vector3d(0, -4, 0), target), 1);
   // Corners with gradients of 5 grey levels per pixel or more across two directions
   // abound, and cover the whole image: most cells of an 8 x 6 grid hold some.
   const std::vector<Eigen::Vector2i> corners = findCorners(hull, 25.0);
@@ -358,7 +347,7 @@ TEST(CameraTexture, HullViewIsRichInCorners) {
   EXPECT_GE(std::count_if(cells.begin(), cells.end(), [](int n) { return n >= 3; }), 40);
   // The open sky has none.
   const Eigen::Vector3d eye(0.0, -30.0, 5.0);
-  const CameraImage sky = camera.render(lookAt(eye, eye + Eigen::Vector3d(0, -1, 0.8)), 1);
+  const CameraImage sky = camera.render(opticalLookAt(eye, eye + Eigen::Vector3d(0, -1, 0.8)), 1);
   EXPECT_TRUE(findCorners(sky, 25.0).empty());
 }
 
@@ -371,9 +360,9 @@ TEST(CameraTexture, PatternIsFixedToTheSurface) {
   config.noise_sigma = 0.0;
   const CameraRenderer camera(caster, config);
   const Eigen::Vector3d target = world.earth_T_hull * Eigen::Vector3d(5.0, 0.0, 0.5);
-  const Eigen::Isometry3d a = lookAt(target + Eigen::Vector3d(0, -5, 0), target);
+  const Eigen::Isometry3d a = opticalLookAt(target + Eigen::Vector3d(0, -5, 0), target);
   const Eigen::Isometry3d b =
-      lookAt(target + Eigen::Vector3d(0.5, -5, 0), target + Eigen::Vector3d(0.5, 0, 0));
+      opticalLookAt(target + Eigen::Vector3d(0.5, -5, 0), target + Eigen::Vector3d(0.5, 0, 0));
   const CameraImage ia = camera.render(a, 1), ib = camera.render(b, 1);
   const RayHit hit =
       caster.cast(a.translation(), a.linear() * camera.pixelRay(320, 240), 0.05, 200.0);
@@ -411,7 +400,7 @@ TEST(CameraNoise, SameSeedSameImageOtherSeedOtherNoise) {
   config.noise_sigma = 3.0;
   const CameraRenderer camera(caster, config);
   const Eigen::Vector3d target = world.earth_T_hull * Eigen::Vector3d(0.0, 0.0, 0.0);
-  const Eigen::Isometry3d pose = lookAt(target + Eigen::Vector3d(2, -8, 1), target);
+  const Eigen::Isometry3d pose = opticalLookAt(target + Eigen::Vector3d(2, -8, 1), target);
   const CameraImage a = camera.render(pose, 5), b = camera.render(pose, 5),
                     c = camera.render(pose, 6);
   EXPECT_EQ(a.data, b.data);
@@ -445,7 +434,8 @@ TEST(CameraImageLayout, Mono8AndRgb8) {
   config.fx = config.fy = 50;
   config.cx = 31.5;
   config.cy = 23.5;
-  const Eigen::Isometry3d pose = lookAt(Eigen::Vector3d(0, -25, 2), Eigen::Vector3d(0, 0, 2));
+  const Eigen::Isometry3d pose =
+      opticalLookAt(Eigen::Vector3d(0, -25, 2), Eigen::Vector3d(0, 0, 2));
   const CameraImage mono = CameraRenderer(caster, config).render(pose, 1);
   EXPECT_EQ(mono.encoding, "mono8");
   EXPECT_EQ(mono.width, 64u);
@@ -501,7 +491,7 @@ TEST(CameraUnderwater, DarkerAndBluerWithDistanceThanInAir) {
   const double distances[2] = {1.5, 6.0};
   for (int i = 0; i < 2; ++i) {
     const Eigen::Isometry3d pose =
-        lookAt(side.point - distances[i] * Eigen::Vector3d::UnitY(), side.point);
+        opticalLookAt(side.point - distances[i] * Eigen::Vector3d::UnitY(), side.point);
     const CameraImage a = in_air.render(pose, 1), w = in_water.render(pose, 1);
     air_r[i] = centreMean(a, 0), air_g[i] = centreMean(a, 1), air_b[i] = centreMean(a, 2);
     sea_r[i] = centreMean(w, 0), sea_g[i] = centreMean(w, 1), sea_b[i] = centreMean(w, 2);

@@ -53,14 +53,18 @@ int main() {
                                    image.data};
       frames::MarkerFramePipeline pipeline(config);
       size_t found = 0;
-      for (int i = 0; i < 40; ++i) {
+      std::vector<double> here;
+      const int repeats = 100;
+      for (int i = 0; i < repeats; ++i) {
         const frames::ImageResult r = pipeline.processImage(0.0, gray, camera, nullptr);
-        times.push_back(r.seconds);
+        here.push_back(r.seconds);
         found += r.pose.markers > 0;
       }
-      std::printf("%dx%d from %.0f m: marker found in %zu of 40 images\n", size.width, size.height,
-                  distance, found);
-      if (found != 40) all_met = false;
+      times.insert(times.end(), here.begin(), here.end());
+      std::printf("%dx%d from %.0f m: marker found in %zu of %d runs, median %.2f ms\n",
+                  size.width, size.height, distance, found, repeats,
+                  1e3 * common::percentile(here, 0.5));
+      if (found != static_cast<size_t>(repeats)) all_met = false;
     }
     const std::string name = std::to_string(size.width) + "x" + std::to_string(size.height);
     all_met &= bench::report("detect_and_pose_" + name + "_median",

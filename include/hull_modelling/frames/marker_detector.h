@@ -34,7 +34,7 @@ struct DetectorConfig {
   /// libapriltag min_white_black_diff: regions whose grey levels span less are
   /// not segmented (its default 5 also segments faint texture, at a cost in
   /// time; lower it for a dim, low-contrast underwater view).
-  int min_contrast = 15;
+  int min_contrast = 25;
   double min_decision_margin = 0.0;  ///< AprilTag detections below it are dropped
   /// Each corner again from lines fitted to the sub-pixel edge points along the
   /// sides of the square (see refineCorners).

@@ -57,7 +57,14 @@ class MarkerFrameNodeTest : public ::testing::Test {
     camera_ = test::pinhole(640, 480, 500.0);
     frames::MarkerSpec m;
     m.hull_T_tag = frames::referenceTagPose();
-    image_ = test::renderMarkers({m}, camera_, hullTCamera(), 1.0, 3, 1);
+    // The second marker of the bundle (marker_frame.test) and one that is not in it.
+    const frames::MarkerSpec second{
+        "tag36h11", 1, 0.3,
+        frames::tagPoseFromXyzRpy(Eigen::Vector3d(0.5, 0.0, -0.6), Eigen::Vector3d::Zero())};
+    const frames::MarkerSpec stranger{
+        "tag36h11", 7, 0.3,
+        frames::tagPoseFromXyzRpy(Eigen::Vector3d(-0.6, 0.0, -0.6), Eigen::Vector3d::Zero())};
+    image_ = test::renderMarkers({m, second, stranger}, camera_, hullTCamera(), 1.0, 3, 1);
     for (int i = 0;
          i < 50 && (image_pub_.getNumSubscribers() == 0 || goal_pub_.getNumSubscribers() == 0);
          ++i) {
@@ -200,9 +207,13 @@ TEST_F(MarkerFrameNodeTest, AlignsBadInputIsCountedAndGoalsTranslate) {
   ASSERT_TRUE(waitFor([&] { return detections_ > before; }));
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    ASSERT_EQ(last_detections_.detections.size(), 1u);
-    EXPECT_EQ(last_detections_.detections[0].id, 0);
-    EXPECT_TRUE(last_detections_.detections[0].in_bundle);
+    // The reference marker and the second of the bundle (from the markers
+    // parameter) are used together; the stranger is reported, not used.
+    ASSERT_EQ(last_detections_.detections.size(), 3u);
+    for (const MarkerDetection& d : last_detections_.detections) {
+      EXPECT_EQ(d.in_bundle, d.id == 0 || d.id == 1) << d.id;
+    }
+    EXPECT_EQ(last_detections_.markers_used, 2);
     EXPECT_TRUE(last_detections_.pose_valid) << last_detections_.reason;
     Eigen::Isometry3d camera;
     tf2::fromMsg(last_detections_.camera_pose, camera);

@@ -1,6 +1,7 @@
 #include "hull_modelling/frames/alignment.h"
 
 #include <cmath>
+#include <stdexcept>
 #include <vector>
 
 #include <Eigen/Eigenvalues>

@@ -16,13 +16,11 @@ namespace frames {
 using Matrix6d = Eigen::Matrix<double, 6, 6>;
 
 struct AlignmentConfig {
-  /// The robot's odometry drifts: a sighting's covariance grows by these rates
-  /// (per square root of a second since it was made; translation m, rotation
-  /// rad), so recent sightings count more.
+  /// The robot's odometry drifts: between sightings the estimate's variance
+  /// grows as a random walk at these rates (translation m, rotation rad, per
+  /// square root of a second), so recent sightings count more.
   double drift_translation = 0.01;
   double drift_rotation = 0.001;
-  double window = 60.0;         ///< s; older sightings are forgotten
-  int max_sightings = 60;       ///< the most recent kept
   double max_distance = 12.0;   ///< m: farther sightings are rejected
   double max_incidence = 1.22;  ///< rad (70 deg): more oblique sightings are rejected
   /// A sighting that puts the camera farther than this from where the current
@@ -46,6 +44,10 @@ struct Sighting {
   BundlePose pose;
 };
 
+/// hull_T_odom over the sightings: a Kalman filter on the perturbation (dt,
+/// dphi) whose process noise is the odometry's drift, each sighting weighed by
+/// the information of its corners (near, frontal-enough, well-conditioned views
+/// count more), gated against the estimate, restarted when the odometry jumps.
 class AlignmentFilter {
  public:
   enum class Verdict {

@@ -61,9 +61,8 @@ int main() {
         found += r.pose.markers > 0;
       }
       times.insert(times.end(), here.begin(), here.end());
-      std::printf("%dx%d from %.0f m: marker found in %zu of %d runs, median %.2f ms\n",
-                  size.width, size.height, distance, found, repeats,
-                  1e3 * common::percentile(here, 0.5));
+      std::printf("%dx%d from %.0f m: marker found in %zu of %d runs, median %.2f ms\n", size.width,
+                  size.height, distance, found, repeats, 1e3 * common::percentile(here, 0.5));
       if (found != static_cast<size_t>(repeats)) all_met = false;
     }
     const std::string name = std::to_string(size.width) + "x" + std::to_string(size.height);

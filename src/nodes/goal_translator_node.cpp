@@ -38,15 +38,18 @@ class GoalTranslator {
   }
 
  private:
+  void refuse() {
+    std_msgs::UInt32 n;
+    n.data = ++refused_;
+    refused_pub_.publish(n);
+  }
+
   // frame_T_odom (the alignment, for frame = hull), latest; false when unknown.
   bool alignment(const std::string& frame, Eigen::Isometry3d* frame_T_odom) {
     std::string error;
     if (frame.empty() || !buffer_.canTransform(frame, odom_frame_, ros::Time(0),
                                                ros::Duration(tf_timeout_), &error)) {
-      ++refused_;
-      std_msgs::UInt32 n;
-      n.data = refused_;
-      refused_pub_.publish(n);
+      refuse();
       ROS_ERROR(
           "goal_translator: refused a goal in '%s': no transform to %s yet (%s); nothing "
           "sent",
@@ -83,7 +86,7 @@ class GoalTranslator {
     out.header.frame_id = odom_frame_;
     for (const geometry_msgs::PoseStamped& p : msg->poses) {
       if (!p.header.frame_id.empty() && p.header.frame_id != msg->header.frame_id) {
-        ++refused_;
+        refuse();
         ROS_ERROR("goal_translator: refused a path whose waypoints are in '%s', not '%s'",
                   p.header.frame_id.c_str(), msg->header.frame_id.c_str());
         return;

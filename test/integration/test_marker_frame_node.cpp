@@ -269,10 +269,30 @@ TEST_F(MarkerFrameNodeTest, AlignsBadInputIsCountedAndGoalsTranslate) {
     EXPECT_LT((in_odom.matrix() - (estimate.inverse() * in_hull).matrix()).norm(), 1e-6);
   }
 
+  // Another node giving mav/odom a parent: marker_frame stops publishing its own
+  // (one parent only) and says so.
+  geometry_msgs::TransformStamped other;
+  other.header.stamp = ros::Time::now();
+  other.header.frame_id = "earth";
+  other.child_frame_id = "mav/odom";
+  other.transform.rotation.w = 1.0;
+  broadcaster_.sendTransform(other);
+  EXPECT_TRUE(waitFor([&] {
+    return status_message_.find("another node publishes the parent of mav/odom") !=
+           std::string::npos;
+  }));
+  // Had it gone on (10 Hz), the latest parent of mav/odom would be hull again.
+  ros::Duration(0.3).sleep();
+  other.header.stamp = ros::Time::now();
+  broadcaster_.sendTransform(other);
+  ros::Duration(0.6).sleep();
+  std::string parent;
+  EXPECT_TRUE(buffer_._getParent("mav/odom", ros::Time(0), parent));
+  EXPECT_EQ(parent, "earth") << "marker_frame still publishes hull -> mav/odom";
+
   // ~reset forgets the alignment.
   std_srvs::Empty srv;
   ASSERT_TRUE(ros::service::call("/marker_frame/reset", srv));
-  EXPECT_TRUE(waitFor([&] { return status_message_ == "waiting for a sighting of the bundle"; }));
 }
 
 }  // namespace

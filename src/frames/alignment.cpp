@@ -6,33 +6,14 @@
 
 #include <Eigen/Eigenvalues>
 
+#include "perturbation.h"
+
 namespace hull_modelling {
 namespace frames {
 
-namespace {
-
-using Vector6d = Eigen::Matrix<double, 6, 1>;
-
-/// (t_a - t_b, log(R_a R_b^T)): the perturbation that takes b to a.
-Vector6d difference(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
-  Vector6d d;
-  d.head<3>() = a.translation() - b.translation();
-  const Eigen::AngleAxisd r(a.linear() * b.linear().transpose());
-  d.tail<3>() = r.axis() * r.angle();
-  return d;
-}
-
-Eigen::Isometry3d perturb(const Eigen::Isometry3d& x, const Vector6d& d) {
-  Eigen::Isometry3d y = x;
-  y.translation() += d.head<3>();
-  const double angle = d.tail<3>().norm();
-  if (angle > 0) {
-    y.linear() = Eigen::AngleAxisd(angle, d.tail<3>() / angle).toRotationMatrix() * x.linear();
-  }
-  return y;
-}
-
-}  // namespace
+using detail::difference;
+using detail::perturb;
+using detail::Vector6d;
 
 std::string AlignmentConfig::check() const {
   if (!(drift_translation >= 0 && drift_rotation >= 0))
@@ -86,15 +67,9 @@ Eigen::Isometry3d AlignmentFilter::sightingAlignment(const Sighting& s, Matrix6d
   const Eigen::Isometry3d x = alignment(s.pose.camera_T_hull);
   if (information) {
     // Jacobian of the alignment's perturbation by the pose's, numerically.
-    Matrix6d j;
-    const double eps = 1e-7;
-    for (int k = 0; k < 6; ++k) {
-      Vector6d d = Vector6d::Zero();
-      d[k] = eps;
-      const Vector6d plus = difference(alignment(perturb(s.pose.camera_T_hull, d)), x);
-      const Vector6d minus = difference(alignment(perturb(s.pose.camera_T_hull, -d)), x);
-      j.col(k) = (plus - minus) / (2 * eps);
-    }
+    const Matrix6d j = detail::numericJacobian<6>([&](const Vector6d& d) {
+      return difference(alignment(perturb(s.pose.camera_T_hull, d)), x);
+    });
     const Matrix6d j_inv = j.inverse();
     *information = j_inv.transpose() * s.pose.information * j_inv;
     *information = 0.5 * (*information + information->transpose()).eval();

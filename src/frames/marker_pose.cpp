@@ -9,13 +9,15 @@
 #include <Eigen/LU>
 #include <opencv2/calib3d.hpp>
 
+#include "perturbation.h"
+
 namespace hull_modelling {
 namespace frames {
 
 namespace {
 
 using Matrix6d = Eigen::Matrix<double, 6, 6>;
-using Vector6d = Eigen::Matrix<double, 6, 1>;
+using detail::Vector6d;
 
 Eigen::Matrix3d skew(const Eigen::Vector3d& v) {
   Eigen::Matrix3d m;
@@ -76,13 +78,7 @@ double refine(const Correspondences& c, const CameraModel& cam, int iterations,
     a.diagonal() += lambda * jtj.diagonal().cwiseMax(1e-9);
     const Vector6d delta = -a.ldlt().solve(jtr);
     if (!delta.allFinite()) break;
-    Eigen::Isometry3d candidate = *T;
-    candidate.translation() += delta.head<3>();
-    const double angle = delta.tail<3>().norm();
-    if (angle > 0) {
-      candidate.linear() =
-          Eigen::AngleAxisd(angle, delta.tail<3>() / angle).toRotationMatrix() * T->linear();
-    }
+    const Eigen::Isometry3d candidate = detail::perturb(*T, delta);
     Matrix6d jtj2;
     Vector6d jtr2;
     const double sse2 = evaluate(c, cam, candidate, &jtj2, &jtr2);
@@ -296,22 +292,10 @@ BundlePose estimateBundlePose(const std::vector<MarkerDetection>& detections,
   result.information = jtj / (sigma * sigma);
   {
     // The camera's position in `hull`, -R^T t, as a function of the perturbation.
-    Eigen::Matrix<double, 3, 6> jp;
-    const double eps = 1e-7;
-    for (int k = 0; k < 6; ++k) {
-      Vector6d d = Vector6d::Zero();
-      d[k] = eps;
-      auto position = [&](const Vector6d& delta) {
-        Eigen::Isometry3d t = best.T;
-        t.translation() += delta.head<3>();
-        const double angle = delta.tail<3>().norm();
-        if (angle > 0) {
-          t.linear() = Eigen::AngleAxisd(angle, delta.tail<3>() / angle) * best.T.linear();
-        }
-        return Eigen::Vector3d(-(t.linear().transpose() * t.translation()));
-      };
-      jp.col(k) = (position(d) - position(-d)) / (2 * eps);
-    }
+    const Eigen::Matrix<double, 3, 6> jp = detail::numericJacobian<3>([&](const Vector6d& d) {
+      const Eigen::Isometry3d t = detail::perturb(best.T, d);
+      return Eigen::Vector3d(-(t.linear().transpose() * t.translation()));
+    });
     const Eigen::FullPivLU<Matrix6d> lu(result.information);
     const Eigen::Matrix3d cov = lu.isInvertible()
                                     ? Eigen::Matrix3d(jp * lu.inverse() * jp.transpose())

@@ -165,15 +165,18 @@ endif()
 
 # --- module: ros (conversions between core types and messages)
 add_library(hull_modelling_ros
+  src/ros/image_conversions.cpp
   src/ros/mesh_conversions.cpp
   src/ros/point_cloud_conversions.cpp
 )
 target_include_directories(hull_modelling_ros PUBLIC include)
-target_link_libraries(hull_modelling_ros PUBLIC hull_modelling_common hull_modelling_tsdf)
+target_link_libraries(hull_modelling_ros PUBLIC hull_modelling_common hull_modelling_tsdf
+  hull_modelling_frames)
 hull_modelling_use_ros(hull_modelling_ros PUBLIC)
 
 hull_modelling_add_test(test_ros_conversions ROS
   SOURCES
+    test/unit/ros/test_image_conversions.cpp
     test/unit/ros/test_mesh_conversions.cpp
     test/unit/ros/test_point_cloud_conversions.cpp
   LIBS hull_modelling_ros)
@@ -523,7 +526,7 @@ hull_modelling_add_benchmark(frames SOURCES bench/bench_frames.cpp
   LIBS hull_modelling_frames hull_modelling_sim)
 hull_modelling_add_executable(marker_frame
   SOURCES src/nodes/marker_frame_node.cpp
-  LIBS hull_modelling_frames)
+  LIBS hull_modelling_frames hull_modelling_ros)
 hull_modelling_add_executable(goal_translator
   SOURCES src/nodes/goal_translator_node.cpp
   LIBS hull_modelling_frames)

@@ -30,6 +30,7 @@
 #include <hull_modelling/MarkerDetectionArray.h>
 
 #include "hull_modelling/frames/marker_frame.h"
+#include "hull_modelling/ros/image_conversions.h"
 #include "marker_frame_params.h"
 
 using namespace hull_modelling;
@@ -69,8 +70,7 @@ class MarkerFrameNode {
  private:
   void cameraInfo(const sensor_msgs::CameraInfo::ConstPtr& msg) {
     try {
-      const frames::CameraModel camera = frames::CameraModel::fromCameraInfo(
-          msg->width, msg->height, msg->distortion_model, msg->D, msg->K.data());
+      const frames::CameraModel camera = conversions::fromMsg(*msg);
       std::lock_guard<std::mutex> lock(mutex_);
       camera_ = camera;
       has_camera_ = true;
@@ -90,8 +90,7 @@ class MarkerFrameNode {
     }
     frames::GrayImage gray;
     try {
-      gray = frames::toGray(msg->width, msg->height, msg->encoding, msg->step, msg->data.data(),
-                            msg->data.size(), msg->is_bigendian);
+      gray = conversions::grayFromMsg(*msg);
     } catch (const std::exception& e) {
       ++malformed_;
       ROS_WARN_THROTTLE(config_.warning_period, "marker_frame: image skipped: %s", e.what());

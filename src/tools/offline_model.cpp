@@ -31,6 +31,7 @@
 #include "hull_modelling/frames/marker_frame.h"
 #include "hull_modelling/mesh/refine.h"
 #include "hull_modelling/odometry/lidar_odometry.h"
+#include "hull_modelling/ros/image_conversions.h"
 #include "hull_modelling/ros/point_cloud_conversions.h"
 #include "hull_modelling/tsdf/deskew.h"
 #include "hull_modelling/tsdf/icp.h"
@@ -252,8 +253,7 @@ std::optional<Eigen::Isometry3d> alignToHull(rosbag::Bag& bag, const Options& op
     const auto info = m.instantiate<sensor_msgs::CameraInfo>();
     if (!info) continue;
     try {
-      camera = hm::frames::CameraModel::fromCameraInfo(
-          info->width, info->height, info->distortion_model, info->D, info->K.data());
+      camera = hm::conversions::fromMsg(*info);
       break;
     } catch (const std::exception& e) {
       std::fprintf(stderr, "offline_model: warning: camera_info ignored: %s\n", e.what());
@@ -281,9 +281,7 @@ std::optional<Eigen::Isometry3d> alignToHull(rosbag::Bag& bag, const Options& op
     const std::optional<hm::common::StampedPose> pose = odometry.at(msg->header.stamp.toSec());
     if (!pose) continue;  // before the first or after the last sweep
     try {
-      const hm::frames::GrayImage gray =
-          hm::frames::toGray(msg->width, msg->height, msg->encoding, msg->step, msg->data.data(),
-                             msg->data.size(), msg->is_bigendian);
+      const hm::frames::GrayImage gray = hm::conversions::grayFromMsg(*msg);
       const Eigen::Isometry3d odom_T_camera = pose->transform() * *base_T_camera;
       const hm::frames::ImageResult r =
           pipeline.processImage(msg->header.stamp.toSec(), gray, *camera, &odom_T_camera);

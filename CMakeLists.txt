@@ -540,3 +540,14 @@ if(CATKIN_ENABLE_TESTING)
   add_dependencies(test_marker_frame_node marker_frame goal_translator)
 endif()
 # --- end of module: frames
+
+# --- the replay of a simulated MAV bag through the nodes (README, "Replaying a bag")
+if(CATKIN_ENABLE_TESTING)
+  add_rostest_gtest(test_replay test/integration/replay.test test/integration/test_replay.cpp)
+  target_include_directories(test_replay PRIVATE test)
+  target_compile_definitions(test_replay PRIVATE
+    HULL_MODELLING_DATA_DIR="${HULL_MODELLING_DATA_DIR}")
+  target_link_libraries(test_replay hull_modelling_sim_ros hull_modelling_mesh)
+  hull_modelling_use_ros(test_replay)
+  add_dependencies(test_replay lidar_odometry marker_frame tsdf_mapper)
+endif()

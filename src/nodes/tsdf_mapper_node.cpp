@@ -520,6 +520,15 @@ class TsdfMapperNode {
     const std::string& frame = msg.header.frame_id;
     ros::Time end;
     end.fromSec(stamp + duration);
+    if (!tf_buffer_->_frameExists(config_.world_frame)) {
+      // Nothing on tf names the map frame yet (for hull: no marker sighting), so
+      // waiting for it would only make the next sweeps drop as busy.
+      skip(&waiting_for_world_, "waiting for " + config_.world_frame + ": no " +
+                                    config_.world_frame +
+                                    " on tf yet (marker_frame publishes it once the camera "
+                                    "has seen the reference marker); sweep dropped");
+      return;
+    }
     std::string error;
     std::vector<common::StampedPose> samples;
     if (tf_buffer_->canTransform(config_.world_frame, frame, end, ros::Duration(config_.tf_timeout),
@@ -551,14 +560,6 @@ class TsdfMapperNode {
       }
     }
     if (samples.empty()) {
-      if (!tf_buffer_->_frameExists(config_.world_frame)) {
-        // Nothing on tf names the map frame yet: for hull, no marker sighting.
-        skip(&waiting_for_world_, "waiting for " + config_.world_frame + ": no " +
-                                      config_.world_frame +
-                                      " on tf yet (marker_frame publishes it once the camera "
-                                      "has seen the reference marker); sweep dropped");
-        return;
-      }
       skip(&dropped_no_tf_, "no transform " + config_.world_frame + " <- " + frame + " at " +
                                 std::to_string(stamp) + " (" + error + "); sweep dropped");
       return;
@@ -576,12 +577,24 @@ class TsdfMapperNode {
         tsdf::IntegratorConfig c = config_.integrator;
         if (config_.height_from_first_sweep) {
           if (!has_height_reference_) {
-            height_reference_ = static_cast<float>(samples.front().translation.z());
+            const common::StampedPose &a = samples.front(), &b = samples.back();
+            const double speed = b.stamp > a.stamp
+                                     ? (b.translation - a.translation).norm() / (b.stamp - a.stamp)
+                                     : 0.0;
+            height_reference_ =
+                tsdf::takeOffHeightThreshold(c.height_threshold, a.translation.z(), speed);
             has_height_reference_ = true;
-            ROS_INFO("tsdf_mapper: integration starts %.2f m above the first sweep (z %.2f m)",
-                     c.height_threshold, height_reference_);
+            if (std::isfinite(height_reference_)) {
+              ROS_INFO("tsdf_mapper: integration starts %.2f m above the first sweep (z %.2f m)",
+                       c.height_threshold, a.translation.z());
+            } else {
+              ROS_INFO(
+                  "tsdf_mapper: the first sweep moves at %.2f m/s, in flight: integrating "
+                  "from it, with no take-off height threshold",
+                  speed);
+            }
           }
-          c.height_threshold += height_reference_;
+          c.height_threshold = height_reference_;
         }
         integrator_ = std::make_unique<tsdf::TsdfIntegrator>(layer_.get(), c);
       }
@@ -964,7 +977,7 @@ class TsdfMapperNode {
   std::unique_ptr<tsdf::EsdfLayer> esdf_layer_;
   std::unique_ptr<tsdf::EsdfIntegrator> esdf_;  // null when disabled
   std::unordered_map<tsdf::Index3, int, tsdf::Index3Hash> block_ids_;
-  float height_reference_ = 0.0f;
+  float height_reference_ = 0.0f;  ///< the absolute height threshold of this run
   bool has_height_reference_ = false;
 
   // Worker only.

@@ -230,7 +230,11 @@ JsonObject parametersJson(const sim::SurveyConfig& c) {
       .add("auv_standoff", c.mission.auv_standoff)
       .add("depths", c.mission.depths)
       .add("max_speed", c.mission.max_speed)
-      .add("auv_max_speed", c.mission.auv_max_speed);
+      .add("auv_max_speed", c.mission.auv_max_speed)
+      .add("marker_look_distance", c.mission.marker_look_distance)
+      .add("marker_look_angle", c.mission.marker_look_angle)
+      .add("marker_look_rise", c.mission.marker_look_rise)
+      .add("marker_look_hold", c.mission.marker_look_hold);
   JsonObject lidar;
   lidar.add("rows", c.lidar.rows)
       .add("columns", c.lidar.columns)
@@ -254,6 +258,7 @@ JsonObject parametersJson(const sim::SurveyConfig& c) {
   out.add("world", c.world)
       .add("scenario", c.scenario)
       .add("duration", c.duration)
+      .add("skip", c.skip)
       .add("seed", c.seed)
       .add("start_time", c.start_time)
       .add("hull", hull)

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <random>
 #include <stdexcept>
 
@@ -86,6 +87,24 @@ BodyState WaypointTrajectory::state(double t) const {
   return out;
 }
 
+Waypoint markerLook(const World& world, const MissionConfig& m, const Eigen::Vector3d& from) {
+  const Eigen::Isometry3d earth_T_tag = world.earth_T_hull * world.marker.hull_T_tag;
+  const Eigen::Vector3d c = earth_T_tag.translation();
+  Eigen::Vector3d out = -earth_T_tag.linear().col(2);  // the tag's z points into the surface
+  out.z() = 0.0;
+  if (out.norm() < 1e-6) throw std::invalid_argument("the marker faces up or down");
+  out.normalize();
+  Eigen::Vector3d side = Eigen::Vector3d::UnitZ().cross(out);
+  if (side.dot(from - c) < 0) side = -side;
+  const double a = m.marker_look_angle;
+  const Eigen::Vector3d view = std::cos(a) * out + std::sin(a) * side;
+  Waypoint look;
+  look.position = c + m.marker_look_distance * view + Eigen::Vector3d(0, 0, m.marker_look_rise);
+  look.yaw = std::atan2(-view.y(), -view.x());
+  look.hold = m.marker_look_hold;
+  return look;
+}
+
 WaypointTrajectory mavMission(const World& world, const HullWorldConfig& hull,
                               const TankWorldConfig& tank, const MissionConfig& m,
                               double start_time) {
@@ -102,11 +121,23 @@ WaypointTrajectory mavMission(const World& world, const HullWorldConfig& hull,
     const double r = tank.radius + m.standoff;
     add({r, 0.0, 0.15}, M_PI, 2.0);
     add({r, 0.0, 3.0}, M_PI, 1.0);
+    // The first circle turns towards the marker and looks at it on the way.
+    const bool look = m.marker_look_distance > 0;
+    const Eigen::Vector3d c = (world.earth_T_hull * world.marker.hull_T_tag).translation();
+    const double to = std::atan2(c.y(), c.x());
+    const double first = look && to < 0 ? -1.0 : 1.0;
+    const double look_at = std::abs(to);  // the marker's angle along the first circle
+    bool looked = !look;
     for (size_t k = 0; k < m.heights.size(); ++k) {
       const double z = m.heights[k];
       const int steps = 36;
       for (int i = 0; i <= steps; ++i) {
-        const double phi = (k % 2 ? -1.0 : 1.0) * 2.0 * M_PI * i / steps;
+        const double along = 2.0 * M_PI * i / steps;
+        if (!looked && along >= look_at) {
+          w.push_back(markerLook(world, m, w.back().position));
+          looked = true;
+        }
+        const double phi = (k % 2 ? -first : first) * along;
         add({r * std::cos(phi), r * std::sin(phi), z}, wrapAngle(phi + M_PI));
       }
     }
@@ -126,6 +157,26 @@ WaypointTrajectory mavMission(const World& world, const HullWorldConfig& hull,
   add(pad + Eigen::Vector3d(0, 0, 3.0), -M_PI / 2, 1.0);
   const double z0 = m.heights.empty() ? 3.0 : m.heights.front();
   add({half + 12.0, 0.0, std::max(z0, ground + 3.0)}, -M_PI / 2);
+  if (m.marker_look_distance > 0) {
+    // The marker first: straight there when that stays 3 m clear of the shell,
+    // else by the start of the first pass.
+    const Waypoint look = markerLook(world, m, w.back().position);
+    const Eigen::Vector3d a = w.back().position, b = look.position;
+    double clearance = std::numeric_limits<double>::infinity();
+    for (int i = 0; i <= 50; ++i) {
+      const Eigen::Vector3d p = a + (b - a) * (i / 50.0);
+      for (double x = -half; x <= half; x += 0.5) {
+        const double y = hullHalfBreadth(hull, x, p.z());
+        clearance = std::min(clearance, std::hypot(p.x() - x, std::abs(p.y()) - y));
+      }
+    }
+    if (clearance < 3.0) {
+      // Along the first pass to abeam of the look point, then in to it.
+      add({half + 4.0, y_side, z0}, M_PI / 2);
+      add({look.position.x(), y_side, z0}, M_PI / 2);
+    }
+    w.push_back(look);
+  }
   for (size_t k = 0; k < m.heights.size(); ++k) {
     const double z = m.heights[k];
     const bool aft = k % 2 == 0;

@@ -50,15 +50,25 @@ World makeWorld(const SurveyConfig& config) {
 
 SurveySimulator::SurveySimulator(const SurveyConfig& config) : config_(config) {
   world_ = makeWorld(config);
+  if (!(config.skip >= 0) || !std::isfinite(config.skip)) {
+    throw std::invalid_argument("skip must be a non-negative number of seconds");
+  }
+  // The mission starts `skip` before the first message.
+  const double mission_start = config.start_time - config.skip;
   if (config.scenario == "mav") {
-    trajectory_ = mavMission(world_, config.hull, config.tank, config.mission, config.start_time);
+    trajectory_ = mavMission(world_, config.hull, config.tank, config.mission, mission_start);
   } else if (config.scenario == "auv") {
-    trajectory_ = auvMission(world_, config.hull, config.mission, config.start_time);
+    trajectory_ = auvMission(world_, config.hull, config.mission, mission_start);
   } else {
     throw std::invalid_argument("unknown scenario '" + config.scenario + "' (expected mav or auv)");
   }
   if (config.duration < 0 || !std::isfinite(config.duration)) {
     throw std::invalid_argument("duration must be a non-negative number of seconds");
+  }
+  if (trajectory_.endTime() <= config.start_time) {
+    throw std::invalid_argument("skip (" + std::to_string(config.skip) +
+                                " s) is not shorter than the mission (" +
+                                std::to_string(trajectory_.endTime() - mission_start) + " s)");
   }
   end_ = config.duration > 0 ? std::min(trajectory_.endTime(), config.start_time + config.duration)
                              : trajectory_.endTime();

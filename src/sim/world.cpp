@@ -170,8 +170,20 @@ class MeshBuilder {
   WorldPart* part_;
 };
 
-void translate(WorldPart* part, const Eigen::Vector3d& offset) {
-  for (Eigen::Vector3f& p : part->mesh.vertices.points) p += offset.cast<float>();
+void transform(WorldPart* part, const Eigen::Isometry3d& t) {
+  const Eigen::Isometry3f tf = t.cast<float>();
+  for (Eigen::Vector3f& p : part->mesh.vertices.points) p = tf * p;
+  for (Eigen::Vector3f& n : part->mesh.vertices.normals) n = tf.linear() * n;
+}
+
+// The `hull` frame a tag defines (frames::referenceTagPose): origin at the tag
+// centre, x along its rows, y into the surface, z up. Returns part_T_hull.
+Eigen::Isometry3d hullFrameOf(const Eigen::Isometry3d& part_T_tag) {
+  Eigen::Matrix3d hull_R_tag;
+  hull_R_tag << 1, 0, 0, 0, 0, 1, 0, -1, 0;
+  Eigen::Isometry3d part_T_hull = part_T_tag;
+  part_T_hull.linear() = part_T_tag.linear() * hull_R_tag.transpose();
+  return part_T_hull;
 }
 
 Eigen::AlignedBox3d boxOf(const WorldPart& part) {
@@ -334,10 +346,9 @@ World makeHullWorld(const HullWorldConfig& c) {
       addMarkerPlate(&b, centre, outward, Eigen::Vector3d::UnitX(), c.marker_size);
   world.marker.id = c.marker_id;
   world.marker.size = c.marker_size;
-  world.marker.hull_T_tag = ship_T_tag;
-  world.marker.hull_T_tag.translation().setZero();
-  translate(&ship, -centre);
-  world.earth_T_hull = Eigen::Isometry3d(Eigen::Translation3d(centre));
+  world.earth_T_hull = hullFrameOf(ship_T_tag);  // the ship's axes: its rows run along it
+  world.marker.hull_T_tag = world.earth_T_hull.inverse() * ship_T_tag;
+  transform(&ship, world.earth_T_hull.inverse());
   world.structure_box = boxOf(ship);
 
   // Surroundings in `earth` (= ship coordinates at rest): quay on the port side,
@@ -452,10 +463,10 @@ World makeTankWorld(const TankWorldConfig& c) {
   const Eigen::Vector3d centre = (R + 0.02) * outward + Eigen::Vector3d(0, 0, c.marker_height);
   world.marker.id = c.marker_id;
   world.marker.size = c.marker_size;
-  world.marker.hull_T_tag = addMarkerPlate(&b, centre, outward, right, c.marker_size);
-  world.marker.hull_T_tag.translation().setZero();
-  translate(&tank, -centre);
-  world.earth_T_hull = Eigen::Isometry3d(Eigen::Translation3d(centre));
+  const Eigen::Isometry3d earth_T_tag = addMarkerPlate(&b, centre, outward, right, c.marker_size);
+  world.earth_T_hull = hullFrameOf(earth_T_tag);
+  world.marker.hull_T_tag = world.earth_T_hull.inverse() * earth_T_tag;
+  transform(&tank, world.earth_T_hull.inverse());
   world.structure_box = boxOf(tank);
 
   MeshBuilder s(&world.surroundings);

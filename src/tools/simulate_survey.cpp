@@ -20,7 +20,10 @@ int main(int argc, char** argv) {
   app.add_option("--world", config.world, "hull or tank")->check(CLI::IsMember({"hull", "tank"}));
   app.add_option("--scenario", scenario, "mav, auv, leica or all")
       ->check(CLI::IsMember({"mav", "auv", "leica", "all"}));
-  app.add_option("--duration", config.duration, "simulated seconds (0: the whole mission)")
+  app.add_option("--duration", config.duration, "simulated seconds (0: the rest of the mission)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--skip", config.skip,
+                 "seconds of the mission flown before the bag starts (robots and sensors)")
       ->check(CLI::NonNegativeNumber);
   app.add_option("--seed", config.seed, "random seed");
   app.add_option("--out", out_dir, "output folder")->required();

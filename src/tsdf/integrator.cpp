@@ -210,6 +210,11 @@ TsdfIntegrator::TsdfIntegrator(TsdfLayer* layer, const IntegratorConfig& config)
                 : truncation_;
 }
 
+float takeOffHeightThreshold(float threshold, double first_z, double first_speed) {
+  if (first_speed > kInFlightSpeed) return -std::numeric_limits<float>::infinity();
+  return threshold + static_cast<float>(first_z);
+}
+
 bool TsdfIntegrator::checkHeight(const Eigen::Vector3f& sensor_origin, size_t n,
                                  IntegrationStats* stats) {
   if (!started_ && sensor_origin.z() > config_.height_threshold) started_ = true;

@@ -452,11 +452,19 @@ size_t TsdfMapperNode::triangles_ = 0;
 
 // The tests run in this order and share the node's state.
 
-// Before anything names `hull` on tf (no marker sighting yet), a sweep is
-// dropped and counted as waiting for the map frame, not as a missing transform.
-TEST_F(TsdfMapperNode, ASweepBeforeHullExistsIsCountedAsWaitingForIt) {
-  const Counters c = publish(replay_->sweeps.front());
-  EXPECT_EQ(c.at("dropped_waiting_for_world_frame"), 1u);
+// Before anything names `hull` on tf (no marker sighting yet), sweeps are
+// dropped and counted as waiting for the map frame, not as missing transforms,
+// and at once: sweeps arriving at 10 Hz are not dropped as busy behind a wait
+// for the transform (tf_timeout is 1 s here).
+TEST_F(TsdfMapperNode, SweepsBeforeHullExistsAreCountedAsWaitingForIt) {
+  for (size_t i = 0; i < 3; ++i) {
+    points_->publish(replay_->sweeps[i]);
+    ros::WallDuration(0.1).sleep();
+  }
+  const Counters c = status_->waitFor("handled", 3);
+  EXPECT_EQ(c.at("received"), 3u);
+  EXPECT_EQ(c.at("dropped_waiting_for_world_frame"), 3u);
+  EXPECT_EQ(c.at("dropped_busy"), 0u);
   EXPECT_EQ(c.at("dropped_no_tf"), 0u);
   EXPECT_EQ(c.at("integrated"), 0u);
 }
@@ -468,7 +476,7 @@ TEST_F(TsdfMapperNode, MeshesTheReplayedSurveyOnTheTrueStructure) {
   // (z = 0 of `hull`): with height_threshold -1 counted from there everything
   // is integrated; counted from z = 0 nothing would be.
   size_t sweeps = 0;
-  const Counters start = status_->latest();  // the sweep that waited for hull
+  const Counters start = status_->latest();  // the sweeps that waited for hull
   for (const sensor_msgs::PointCloud2& sweep : replay_->sweeps) {
     publishTfUntil(sweep.header.stamp.toSec() + 0.15);
     const Counters c = publish(sweep);

@@ -66,10 +66,22 @@ struct MissionConfig {
   std::vector<double> depths = {1.5, 3.0};        ///< AUV: pass depths below the water, m
   double max_speed = 2.0;                         ///< MAV, m/s
   double auv_max_speed = 0.5;                     ///< m/s
+  /// MAV: right after take-off, a look at the reference marker from this far
+  /// (m, horizontally), this far round from its normal (rad), at `marker_look_rise`
+  /// m above it, held for `marker_look_hold` s; a distance of 0 skips it.
+  double marker_look_distance = 5.0;
+  double marker_look_angle = 0.7;
+  double marker_look_rise = 1.5;
+  double marker_look_hold = 3.0;
 };
 
-/// The MAV's mission in `earth`: take off from the ground, climb, fly raster
-/// passes along the whole structure at the given heights facing it, and land.
+/// The MAV's look at the reference marker (MissionConfig::marker_look_*), turned
+/// towards `from` (the side the MAV arrives from), facing the marker.
+Waypoint markerLook(const World& world, const MissionConfig& mission, const Eigen::Vector3d& from);
+
+/// The MAV's mission in `earth`: take off from the ground, climb, look at the
+/// reference marker, fly raster passes along the whole structure at the given
+/// heights facing it, and land.
 WaypointTrajectory mavMission(const World& world, const HullWorldConfig& hull,
                               const TankWorldConfig& tank, const MissionConfig& mission,
                               double start_time);

@@ -33,7 +33,8 @@ Eigen::Isometry3d forwardOpticalMount(const Eigen::Vector3d& position);
 struct SurveyConfig {
   std::string world = "hull";    ///< hull | tank
   std::string scenario = "mav";  ///< mav | auv
-  double duration = 0.0;         ///< s of simulated time; 0 = the whole mission
+  double duration = 0.0;         ///< s of simulated time; 0 = the rest of the mission
+  double skip = 0.0;             ///< s of the mission flown before the first message
   uint32_t seed = 1;
   double start_time = 1000.0;  ///< stamp of the first message, s
 

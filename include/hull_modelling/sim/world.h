@@ -85,7 +85,7 @@ struct HullWorldConfig {
   double water_depth = 12.0;        ///< seabed below the still water, m
   int marker_id = 0;
   double marker_size = 0.4;    ///< m, side of the black square
-  double marker_x = 0.0;       ///< along the ship, m from midships
+  double marker_x = 28.0;      ///< along the ship, m from midships (near the bow, seen first)
   double marker_height = 1.5;  ///< above the waterline, m (on the starboard side)
 };
 
@@ -94,9 +94,9 @@ struct TankWorldConfig {
   double height = 20.0;
   int segments = 180;  ///< around the circumference
   int marker_id = 0;
-  double marker_size = 0.4;                     ///< m, side of the black square
-  double marker_azimuth = -1.5707963267948966;  ///< angle around the tank axis, rad
-  double marker_height = 1.5;                   ///< above the ground, m
+  double marker_size = 0.4;      ///< m, side of the black square
+  double marker_azimuth = 0.35;  ///< angle around the tank axis, rad (near the take-off)
+  double marker_height = 1.5;    ///< above the ground, m
 };
 
 World makeHullWorld(const HullWorldConfig& config = HullWorldConfig());

@@ -47,6 +47,7 @@ struct IntegratorConfig {
   float robot_radius = 0.55f;
   /// Nothing is integrated until the sensor origin first climbs above this height
   /// (z in the world frame), so the take-off ground stays out of the model, m.
+  /// The pipelines count it from the take-off point (takeOffHeightThreshold).
   float height_threshold = 1.5f;
   /// Cap on a voxel's accumulated weight (lets the map follow slow changes).
   float max_weight = 1000.0f;
@@ -99,6 +100,16 @@ struct IntegrationStats {
   size_t skipped_below_height = 0;  ///< points of clouds taken before the height threshold
   size_t voxel_updates = 0;         ///< voxel updates applied
 };
+
+/// A robot whose first sweep moves faster than this is in flight: its run has
+/// no take-off to keep out of the model, m/s.
+constexpr double kInFlightSpeed = 0.3;
+
+/// The absolute IntegratorConfig::height_threshold of a run whose first sweep's
+/// sensor is at height `first_z` and moves at `first_speed` (m/s): `threshold`
+/// above it when the robot starts at rest (a take-off), and no threshold (minus
+/// infinity) when the run begins in flight, as a bag recorded after take-off does.
+float takeOffHeightThreshold(float threshold, double first_z, double first_speed);
 
 class TsdfIntegrator {
  public:

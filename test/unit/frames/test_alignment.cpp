@@ -225,3 +225,60 @@ TEST(Alignment, SimulatedFlightWithDriftingOdometry) {
     EXPECT_GT(checked, 100u);
   }
 }
+
+// The default simulated MAV missions look at the marker first: with the true
+// odometry, the camera's images (at the survey's rate) give an accepted sighting
+// within the first 50 s, and the robot's position in `hull` from the alignment
+// is within 10 cm of the truth at the first sighting (the marker still 6 m
+// away: 30 pixels) and within 5 cm at every later one, waves and all.
+TEST(Alignment, DefaultMavMissionsSightTheMarkerFirst) {
+  for (const char* name : {"hull", "tank"}) {
+    sim::SurveyConfig survey;
+    survey.world = name;
+    const sim::SurveySimulator simulator(survey);
+    const sim::World& world = simulator.world();
+    const sim::WaypointTrajectory& mission = simulator.trajectory();
+    sim::RayCaster caster(world);
+    sim::CameraConfig camera_config = survey.mav_camera;
+    camera_config.encoding = "mono8";
+    const sim::CameraRenderer renderer(caster, camera_config);
+    const CameraModel camera =
+        test::pinhole(camera_config.width, camera_config.height, camera_config.fx);
+    MarkerFrameConfig config;
+    config.bundle.markers = {
+        MarkerSpec{"tag36h11", world.marker.id, world.marker.size, referenceTagPose()}};
+    MarkerFramePipeline pipeline(config);
+    const double t0 = survey.start_time;
+    double first = -1.0, worst = 0.0;
+    for (double t = t0; t <= t0 + 50.0; t += 1.0 / survey.mav_camera_rate) {
+      const Eigen::Isometry3d earth_T_hull = sim::earthTHull(world, survey.motion, t);
+      caster.setState(earth_T_hull, sim::waterLevel(world, survey.motion, t));
+      const Eigen::Isometry3d earth_T_base = mission.state(t).pose;
+      const sim::CameraImage image = renderer.render(earth_T_base * survey.mav_T_camera, 0);
+      const Eigen::Isometry3d odom_T_camera =
+          simulator.earthTOdom().inverse() * earth_T_base * survey.mav_T_camera;
+      const ImageResult r = pipeline.processImage(
+          t, GrayImage{static_cast<int>(image.width), static_cast<int>(image.height), image.data},
+          camera, &odom_T_camera);
+      if (!(r.sighting && (r.verdict == AlignmentFilter::Verdict::kAccepted ||
+                           r.verdict == AlignmentFilter::Verdict::kRestarted))) {
+        continue;
+      }
+      const bool first_sighting = first < 0;
+      if (first_sighting) first = t - t0;
+      const Eigen::Vector3d estimate =
+          (pipeline.alignment().hullTOdom() * simulator.earthTOdom().inverse() * earth_T_base)
+              .translation();
+      const double error =
+          (estimate - (earth_T_hull.inverse() * earth_T_base).translation()).norm();
+      if (!first_sighting) worst = std::max(worst, error);
+      EXPECT_LT(error, first_sighting ? 0.10 : 0.05) << name << " at " << t - t0 << " s";
+    }
+    std::printf(
+        "%s: first sighting %.0f s in, %zu accepted, %zu poses rejected, worst %.3f m "
+        "after the first\n",
+        name, first, pipeline.counters().accepted, pipeline.counters().rejected_poses, worst);
+    EXPECT_GE(first, 0.0) << name << ": no sighting in the first 50 s";
+    EXPECT_GE(pipeline.counters().accepted, 2u) << name;
+  }
+}

@@ -124,16 +124,24 @@ std::vector<Eigen::Vector2i> findCorners(const CameraImage& image, double thresh
   return corners;
 }
 
-// Checks that the marker of `world` is detected in a view from `eye` with the right
-// id, its corners within `tolerance` px of the projected true corners, and its pose.
-void expectMarkerDetected(const World& world, const Eigen::Vector3d& eye_offset_in_earth,
-                          double tolerance) {
+// The ship's starboard shell at x from midships and z above the still water, in
+// `earth` (the ship's axes at rest).
+Eigen::Vector3d shellPoint(double x, double z) {
+  return Eigen::Vector3d(x, -hullHalfBreadth(HullWorldConfig(), x, z), z);
+}
+
+// Checks that the marker of `world` is detected in a view from the eye at
+// `eye_offset` (in `hull`: x along the tag's rows, -y out of the surface, z up)
+// with the right id, its corners within `tolerance` px of the projected true
+// corners, and its pose.
+void expectMarkerDetected(const World& world, const Eigen::Vector3d& eye_offset, double tolerance) {
   RayCaster caster(world);
   CameraConfig config;
   const CameraRenderer camera(caster, config);
   const Eigen::Isometry3d earth_T_tag = world.earth_T_hull * world.marker.hull_T_tag;
   const Eigen::Vector3d centre = earth_T_tag.translation();
-  const Eigen::Isometry3d earth_T_camera = opticalLookAt(centre + eye_offset_in_earth, centre);
+  const Eigen::Isometry3d earth_T_camera =
+      opticalLookAt(centre + world.earth_T_hull.linear() * eye_offset, centre);
   const CameraImage image = camera.render(earth_T_camera, 3);
   const std::vector<Detection> found = detectTags(image, config, world.marker.size);
   ASSERT_EQ(found.size(), 1u);
@@ -311,7 +319,7 @@ TEST(CameraRenderer, CentrePixelShowsTheSurfaceItsRayHits) {
   config.noise_sigma = 0.0;
   config.encoding = "rgb8";
   const CameraRenderer camera(caster, config);
-  const Eigen::Vector3d target = world.earth_T_hull * Eigen::Vector3d(3.0, 0.0, 0.3);
+  const Eigen::Vector3d target = shellPoint(3.0, 1.8);
   const Eigen::Vector3d eye = target + Eigen::Vector3d(0, -6, 0);
   const Eigen::Isometry3d pose = opticalLookAt(eye, target);
   const CameraImage image = camera.render(pose, 1);
@@ -334,8 +342,8 @@ TEST(CameraTexture, HullViewIsRichInCorners) {
   CameraConfig config;
   config.noise_sigma = 0.0;
   const CameraRenderer camera(caster, config);
-  // 4 m off the starboard side, 15 m forward of the marker: the hull fills the view.
-  const Eigen::Vector3d target = world.earth_T_hull * Eigen::Vector3d(15.0, 0.0, 0.5);
+  // 4 m off the starboard side, 15 m forward of midships: the hull fills the view.
+  const Eigen::Vector3d target = shellPoint(15.0, 2.0);
   const CameraImage hull =
       camera.render(opticalLookAt(target + Eigen::Vector3d(0, -4, 0), target), 1);
   // Corners with gradients of 5 grey levels per pixel or more across two directions
@@ -359,7 +367,7 @@ TEST(CameraTexture, PatternIsFixedToTheSurface) {
   CameraConfig config;
   config.noise_sigma = 0.0;
   const CameraRenderer camera(caster, config);
-  const Eigen::Vector3d target = world.earth_T_hull * Eigen::Vector3d(5.0, 0.0, 0.5);
+  const Eigen::Vector3d target = shellPoint(5.0, 2.0);
   const Eigen::Isometry3d a = opticalLookAt(target + Eigen::Vector3d(0, -5, 0), target);
   const Eigen::Isometry3d b =
       opticalLookAt(target + Eigen::Vector3d(0.5, -5, 0), target + Eigen::Vector3d(0.5, 0, 0));
@@ -496,8 +504,9 @@ TEST(CameraUnderwater, DarkerAndBluerWithDistanceThanInAir) {
     air_r[i] = centreMean(a, 0), air_g[i] = centreMean(a, 1), air_b[i] = centreMean(a, 2);
     sea_r[i] = centreMean(w, 0), sea_g[i] = centreMean(w, 1), sea_b[i] = centreMean(w, 2);
   }
-  // In air the hull looks about the same from both distances.
-  EXPECT_NEAR(air_g[0], air_g[1], 0.2 * air_g[0]);
+  // In air the hull looks about the same from both distances (the patch seen
+  // from 6 m holds other texture too).
+  EXPECT_NEAR(air_g[0], air_g[1], 0.25 * air_g[0]);
   // Under water it fades with distance, red first.
   EXPECT_LT(sea_r[1], 0.6 * sea_r[0]);
   EXPECT_LT(sea_g[1], sea_g[0]);

@@ -1,8 +1,11 @@
 #include <cmath>
+#include <limits>
+#include <vector>
 
 #include <gtest/gtest.h>
 
 #include "hull_modelling/sim/motion.h"
+#include "hull_modelling/sim/survey.h"
 
 using namespace hull_modelling::sim;
 
@@ -91,4 +94,121 @@ TEST(Drift, StartsAtIdentityGrowsAndRepeatsForASeed) {
   EXPECT_NEAR(end.x(), 0.6, 0.7);
   EXPECT_GT(end.norm(), 0.05);
   EXPECT_LT(end.norm(), 2.0);
+}
+
+// The look at the marker, by hand: 5 m from its centre horizontally, 0.7 rad
+// round from its outward normal towards the side the MAV comes from, 1.5 m above
+// it, facing it, held 3 s.
+TEST(Missions, MarkerLookGeometry) {
+  const World world = makeHullWorld();
+  const Eigen::Isometry3d earth_T_tag = world.earth_T_hull * world.marker.hull_T_tag;
+  const Eigen::Vector3d c = earth_T_tag.translation();
+  MissionConfig m;
+  for (const double side : {1.0, -1.0}) {  // from the bow, from the stern
+    const Waypoint look = markerLook(world, m, c + Eigen::Vector3d(side * 20.0, -10.0, 0.0));
+    const Eigen::Vector3d d = look.position - c;
+    EXPECT_NEAR(d.z(), 1.5, 1e-9);
+    EXPECT_NEAR(std::hypot(d.x(), d.y()), 5.0, 1e-9);
+    // The outward normal of the ship's starboard marker is -y.
+    EXPECT_NEAR(d.y(), -5.0 * std::cos(0.7), 1e-9);
+    EXPECT_NEAR(d.x(), side * 5.0 * std::sin(0.7), 1e-9);
+    EXPECT_NEAR(std::cos(look.yaw), -d.x() / 5.0, 1e-9);
+    EXPECT_NEAR(std::sin(look.yaw), -d.y() / 5.0, 1e-9);
+    EXPECT_EQ(look.hold, 3.0);
+  }
+}
+
+namespace {
+
+// The horizontal distance from p to the ship's shell at p's height.
+double shellClearance(const HullWorldConfig& hull, const Eigen::Vector3d& p) {
+  double d = std::numeric_limits<double>::infinity();
+  for (double x = -0.5 * hull.length; x <= 0.5 * hull.length; x += 0.1) {
+    const double y = hullHalfBreadth(hull, x, std::min(p.z(), hull.freeboard));
+    d = std::min(d, std::hypot(p.x() - x, std::abs(p.y()) - y));
+  }
+  return d;
+}
+
+}  // namespace
+
+// The MAV flies to the marker before its passes, holds still there facing it,
+// and stays clear of the shell on the way, wherever the marker is along the ship.
+TEST(Missions, MavLooksAtTheMarkerBeforeItsPasses) {
+  for (const double marker_x : {28.0, 0.0, -30.0}) {
+    HullWorldConfig hull;
+    hull.marker_x = marker_x;
+    const World world = makeHullWorld(hull);
+    MissionConfig mission;
+    const WaypointTrajectory t = mavMission(world, hull, TankWorldConfig(), mission, 0.0);
+    const Eigen::Vector3d c = (world.earth_T_hull * world.marker.hull_T_tag).translation();
+    double at_look = -1.0, on_pass = -1.0, clearance = 1e9;
+    for (double s = 0; s < t.endTime(); s += 0.1) {
+      const BodyState b = t.state(s);
+      const Eigen::Vector3d p = b.pose.translation();
+      const Eigen::Vector3d d = p - c;
+      if (at_look < 0 && std::abs(std::hypot(d.x(), d.y()) - 5.0) < 0.01 &&
+          std::abs(d.z() - 1.5) < 0.01 && b.velocity.norm() < 1e-6) {
+        at_look = s;
+        // Facing the marker.
+        const Eigen::Vector3d forward = b.pose.linear().col(0);
+        EXPECT_GT(forward.dot(-Eigen::Vector3d(d.x(), d.y(), 0).normalized()), 0.999);
+      }
+      // The end of the first pass, past the stern.
+      if (on_pass < 0 && p.x() < -0.5 * hull.length) on_pass = s;
+      if (at_look < 0) clearance = std::min(clearance, shellClearance(hull, p));
+    }
+    ASSERT_GE(at_look, 0.0) << "marker at x = " << marker_x << ": never at the look point";
+    EXPECT_LT(at_look, on_pass) << "marker at x = " << marker_x;
+    EXPECT_GE(clearance, 2.5) << "marker at x = " << marker_x;
+  }
+}
+
+// A bag that starts `skip` seconds into the mission: the first message is stamped
+// at start_time with the robot where the whole mission has it `skip` seconds in,
+// and the odometry frame starts there.
+TEST(Survey, SkipStartsTheBagLaterInTheMission) {
+  class Poses : public SurveySink {
+   public:
+    void lidarSweep(const std::string&, const hull_modelling::common::PointCloud&) override {}
+    void odometry(const std::string&, double stamp, const Eigen::Isometry3d& odom_T_base) override {
+      if (odom.empty()) first_odom = stamp;
+      odom.push_back(odom_T_base);
+    }
+    void groundTruth(const std::string&, double stamp, const Eigen::Isometry3d& p) override {
+      if (truth.empty()) first_truth = stamp;
+      truth.push_back(p);
+    }
+    std::vector<Eigen::Isometry3d> odom, truth;
+    double first_odom = -1, first_truth = -1;
+  };
+  SurveyConfig whole;
+  whole.motion.stopWaves();
+  const SurveySimulator reference(whole);
+  SurveyConfig c = whole;
+  c.skip = 30.0;
+  c.duration = 0.5;
+  c.lidar.rows = 4;
+  c.lidar.columns = 512;
+  c.mav_camera_rate = 0.0;
+  SurveySimulator simulator(c);
+  Poses sink;
+  simulator.run(sink);
+  ASSERT_FALSE(sink.truth.empty());
+  EXPECT_DOUBLE_EQ(sink.first_truth, c.start_time);
+  EXPECT_DOUBLE_EQ(sink.first_odom, c.start_time);
+  const Eigen::Isometry3d expected =
+      earthTHull(simulator.world(), c.motion, c.start_time).inverse() *
+      reference.trajectory().state(whole.start_time + 30.0).pose;
+  EXPECT_TRUE(sink.truth.front().isApprox(expected, 1e-9));
+  // The odometry frame: the first pose, levelled (the body tilts as it flies).
+  const Eigen::Matrix3d r = sink.odom.front().linear();
+  EXPECT_TRUE(sink.odom.front().translation().isZero(1e-9));
+  EXPECT_NEAR(std::atan2(r(1, 0), r(0, 0)), 0.0, 1e-9);
+  EXPECT_NEAR(simulator.endTime(), c.start_time + 0.5, 1e-9);
+
+  c.skip = -1.0;
+  EXPECT_THROW(SurveySimulator{c}, std::invalid_argument);
+  c.skip = reference.trajectory().endTime() - whole.start_time + 1.0;
+  EXPECT_THROW(SurveySimulator{c}, std::invalid_argument);
 }

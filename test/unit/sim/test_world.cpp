@@ -24,9 +24,13 @@ TEST(HullWorld, DimensionsAndMarker) {
   // The marker is the origin of `hull`: 1.5 m above the waterline on starboard.
   const Eigen::Vector3d m = w.earth_T_hull.translation();
   EXPECT_NEAR(m.z(), config.marker_height, 0.01);
-  // The plate stands upright, 2 cm clear of the flared shell at its top edge.
-  const double top = 0.5 * config.marker_size * 10.0 / 8.0;
-  EXPECT_NEAR(m.y(), -0.5 * config.beam * (1 + 0.05 * (1.5 + top) / 4.0) - 0.02, 1e-3);
+  // The plate stands upright, 2 cm clear of the flared and curved shell behind
+  // it (at its top edge, on the side nearer midships).
+  const double half = 0.5 * config.marker_size * 10.0 / 8.0;
+  EXPECT_NEAR(m.x(), config.marker_x, 1e-9);
+  EXPECT_NEAR(m.y(),
+              -hullHalfBreadth(config, config.marker_x - half, config.marker_height + half) - 0.02,
+              1e-3);
   // Tag z points into the hull (+y in ship axes), tag x along the ship, y down.
   const Eigen::Matrix3d r = w.marker.hull_T_tag.linear();
   EXPECT_GT(r.col(2).y(), 1.0 - 1e-12);
@@ -48,15 +52,14 @@ TEST(RayCaster, HitsTheHullSideAtTheAnalyticRange) {
   EXPECT_TRUE(h.on_structure);
   EXPECT_NEAR(h.local_point.norm(), 0.0, 1e-4);
   EXPECT_LT(h.normal.y(), -0.99);
-  // Beside the plate: the shell, that much further (the sides are straight
-  // along the ship there).
+  // Beside the plate: the shell, where the hull's half-breadth puts it.
   const RayHit s =
       caster.cast(marker + Eigen::Vector3d(0.6, -10, 0), Eigen::Vector3d(0, 1, 0), 0.0, 100.0);
   ASSERT_TRUE(s.hit);
   EXPECT_EQ(s.material, Material::kHull);
   const HullWorldConfig config;
-  const double top = 0.5 * config.marker_size * 10.0 / 8.0;
-  EXPECT_NEAR(s.distance, 10.02 + 0.5 * config.beam * 0.05 * top / 4.0, 0.005);
+  EXPECT_NEAR(marker.y() - 10.0 + s.distance,
+              -hullHalfBreadth(config, marker.x() + 0.6, marker.z()), 0.005);
 }
 
 TEST(RayCaster, FollowsTheStructurePoseAndStopsAtWater) {
@@ -99,6 +102,31 @@ TEST(TankWorld, WallAtTheRadius) {
   const double chord_sag = config.radius * (1 - std::cos(M_PI / config.segments));
   EXPECT_NEAR(h.distance, 30 - std::sqrt(15.0 * 15.0 - 0.09), chord_sag + 1e-3);
   EXPECT_NEAR(w.earth_T_hull.translation().norm(), std::hypot(15.02, 1.5), 1e-9);
+}
+
+// Wherever the tank's marker is, `hull` is the frame the marker defines: the tag
+// has the reference orientation in it (x along the rows, y down, z into the
+// wall), and the wall is where the tag faces from.
+TEST(TankWorld, HullIsTheFrameOfTheMarker) {
+  for (const double azimuth : {-0.35, -M_PI / 2, 2.0}) {
+    TankWorldConfig config;
+    config.marker_azimuth = azimuth;
+    const World w = makeTankWorld(config);
+    const Eigen::Matrix3d r = w.marker.hull_T_tag.linear();
+    EXPECT_TRUE(r.col(0).isApprox(Eigen::Vector3d::UnitX(), 1e-9)) << azimuth;
+    EXPECT_TRUE(r.col(1).isApprox(-Eigen::Vector3d::UnitZ(), 1e-9)) << azimuth;
+    EXPECT_TRUE(r.col(2).isApprox(Eigen::Vector3d::UnitY(), 1e-9)) << azimuth;
+    EXPECT_TRUE(w.marker.hull_T_tag.translation().isZero(1e-12));
+    // In `earth` the tag looks into the wall, towards the tank axis.
+    const Eigen::Isometry3d earth_T_tag = w.earth_T_hull * w.marker.hull_T_tag;
+    const Eigen::Vector3d into = earth_T_tag.linear().col(2);
+    EXPECT_TRUE(into.isApprox(-Eigen::Vector3d(std::cos(azimuth), std::sin(azimuth), 0), 1e-9));
+    // The wall 2 cm behind the tag, along its z.
+    RayCaster caster(w);
+    const RayHit h = caster.cast(earth_T_tag.translation() - 0.5 * into, into, 0.0, 5.0);
+    ASSERT_TRUE(h.hit);
+    EXPECT_NEAR(h.distance, 0.5, 1e-3);  // the plate itself
+  }
 }
 
 TEST(SampleSurface, DensityFollowsTheArea) {

@@ -970,3 +970,21 @@ TEST(TsdfIntegratorNormals, ThinSlabSeenFromBothSidesKeepsNoSpuriousSurface) {
   EXPECT_LT(farthest(thin), 0.06f);
   EXPECT_GT(farthest(normalConfig()), 0.15f);
 }
+
+// A run that starts at rest counts the height threshold from its first sweep (the
+// take-off point); one that starts in flight has none.
+TEST(TakeOffHeightThreshold, FromTheTakeOffPointOrNoneInFlight) {
+  EXPECT_FLOAT_EQ(tsdf::takeOffHeightThreshold(1.5f, -1.4, 0.0), 0.1f);
+  EXPECT_FLOAT_EQ(tsdf::takeOffHeightThreshold(1.5f, 2.0, 0.29), 3.5f);
+  EXPECT_EQ(tsdf::takeOffHeightThreshold(1.5f, 2.0, 0.31), -std::numeric_limits<float>::infinity());
+  // With no threshold the first sweep in flight is integrated, even below z = 0.
+  tsdf::TsdfLayer layer(0.1f, 8);
+  tsdf::IntegratorConfig c;
+  c.height_threshold = tsdf::takeOffHeightThreshold(1.5f, -3.0, 1.0);
+  tsdf::TsdfIntegrator integrator(&layer, c);
+  const tsdf::IntegrationStats stats = integrator.integrate(
+      Eigen::Isometry3f(Eigen::Translation3f(0.0f, 0.0f, -3.0f)), {Eigen::Vector3f(2, 0, 0)});
+  EXPECT_EQ(stats.skipped_below_height, 0u);
+  EXPECT_GT(stats.voxel_updates, 0u);
+  EXPECT_TRUE(integrator.integrationStarted());
+}

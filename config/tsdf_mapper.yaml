@@ -11,6 +11,8 @@ world_frame: hull        # map frame: `hull` moves with the vessel, so tides and
 robot: mav               # frame prefix of the defaults below
 # base_frame: mav/base_link             # default "<robot>/base_link": the pose on ~corrected_odom
 # corrected_frame: mav/base_link_corrected  # default "<robot>/base_link_corrected"
+# odom_frame: mav/odom                  # default "<robot>/odom": holds the take-off point until
+#                                       # world_frame exists
 publish_corrected_tf: true  # publish world_frame -> corrected_frame (the ICP-corrected base_frame)
 tf_timeout: 0.2          # s to wait for the pose at the end of a sweep; without it the sweep is dropped
 deskew: true             # place each point with the pose at its own time (field t)
@@ -30,7 +32,9 @@ max_range: 50.0          # m; farther points are dropped
 robot_radius: 0.55       # m; closer points belong to the robot and are dropped
 height_threshold: 1.5    # m; nothing is integrated until the sensor climbs this high
 height_from_first_sweep: true  # the threshold counts from the sensor height of the first sweep
-                               # (take-off point); false: from z = 0 of world_frame
+                               # received (take-off point); false: from z = 0 of world_frame
+takeoff_radius: 3.0      # m; integration also starts once the sensor is this far (horizontally)
+                         # from the take-off point: a bag recorded in flight (0: off)
 max_weight: 1000.0       # cap on a voxel's accumulated weight
 weight_min_range: 1.0    # m; weight 1 / max(range, this)^2
 weight_drop_off: true    # behind the surface the weight falls linearly to 0 at the band's end

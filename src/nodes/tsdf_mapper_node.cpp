@@ -88,13 +88,15 @@ struct NodeConfig {
   /// tides and waves do not smear the model and it lines up with the other maps.
   std::string world_frame = "hull";
   std::string base_frame;            ///< default "<robot>/base_link": the pose on ~corrected_odom
+  std::string odom_frame;            ///< default "<robot>/odom": holds the take-off point
   std::string corrected_frame;       ///< default "<robot>/base_link_corrected"
   bool publish_corrected_tf = true;  ///< world_frame -> corrected_frame on tf
   bool esdf_enabled = true;
   double esdf_period = 1.0;        ///< s (wall) between ESDF updates; 0: on ~generate_esdf only
   float esdf_slice_height = 1.0f;  ///< z of ~esdf_slice in world_frame, m
-  /// height_threshold counts from the sensor height of the first sweep (the
-  /// take-off point), as in offline_model; false: from z = 0 of world_frame.
+  /// height_threshold and takeoff_radius count from the sensor at the first
+  /// sweep received (the take-off point, kept in odom_frame until world_frame
+  /// exists), as in offline_model; false: from z = 0 of world_frame.
   bool height_from_first_sweep = true;
   bool deskew = true;
   int deskew_samples = 3;              ///< poses looked up across a sweep (>= 2)
@@ -134,6 +136,7 @@ NodeConfig readConfig(const ros::NodeHandle& nh) {
   nh.param("robot", robot, robot);
   nh.param("world_frame", c.world_frame, c.world_frame);
   nh.param("base_frame", c.base_frame, robot + "/base_link");
+  nh.param("odom_frame", c.odom_frame, robot + "/odom");
   nh.param("corrected_frame", c.corrected_frame, robot + "/base_link_corrected");
   nh.param("publish_corrected_tf", c.publish_corrected_tf, c.publish_corrected_tf);
   nh.param("voxel_size", c.voxel_size, c.voxel_size);
@@ -158,6 +161,7 @@ NodeConfig readConfig(const ros::NodeHandle& nh) {
   nh.param("max_range", i.max_range, i.max_range);
   nh.param("robot_radius", i.robot_radius, i.robot_radius);
   nh.param("height_threshold", i.height_threshold, i.height_threshold);
+  nh.param("takeoff_radius", i.takeoff_radius, i.takeoff_radius);
   nh.param("max_weight", i.max_weight, i.max_weight);
   nh.param("weight_min_range", i.weight_min_range, i.weight_min_range);
   nh.param("weight_drop_off", i.weight_drop_off, i.weight_drop_off);
@@ -476,6 +480,7 @@ class TsdfMapperNode {
     // odometry starts again, so does its correction.
     integrator_.reset();
     has_height_reference_ = false;
+    takeoff_in_odom_.reset();
     correction_.reset();
   }
 
@@ -510,6 +515,18 @@ class TsdfMapperNode {
     last_stamp_ = stamp;
     has_last_stamp_ = true;
     last_now_ = now;
+    const std::string& frame = msg.header.frame_id;
+    if (config_.height_from_first_sweep && !takeoff_in_odom_ &&
+        config_.world_frame != config_.odom_frame) {
+      // The take-off point: the first sweep's sensor in the odometry frame (the
+      // latest pose there: this sweep's own may not be on tf yet).
+      try {
+        takeoff_in_odom_ = tf2::transformToEigen(
+                               tf_buffer_->lookupTransform(config_.odom_frame, frame, ros::Time(0)))
+                               .translation();
+      } catch (const tf2::TransformException&) {
+      }
+    }
     if (!config_.deskew) sweep.time.clear();  // every point takes the pose at the stamp
     double duration = 0.0;
     for (double t : sweep.time) {
@@ -517,7 +534,6 @@ class TsdfMapperNode {
     }
 
     // world_T_sensor at the stamp, the end of the sweep and between.
-    const std::string& frame = msg.header.frame_id;
     ros::Time end;
     end.fromSec(stamp + duration);
     if (!tf_buffer_->_frameExists(config_.world_frame)) {
@@ -575,28 +591,29 @@ class TsdfMapperNode {
       std::lock_guard<std::mutex> lock(core_mutex_);
       if (!integrator_) {
         tsdf::IntegratorConfig c = config_.integrator;
+        Eigen::Vector3d takeoff = samples.front().translation;
         if (config_.height_from_first_sweep) {
-          if (!has_height_reference_) {
-            const common::StampedPose &a = samples.front(), &b = samples.back();
-            const double speed = b.stamp > a.stamp
-                                     ? (b.translation - a.translation).norm() / (b.stamp - a.stamp)
-                                     : 0.0;
-            height_reference_ =
-                tsdf::takeOffHeightThreshold(c.height_threshold, a.translation.z(), speed);
-            has_height_reference_ = true;
-            if (std::isfinite(height_reference_)) {
-              ROS_INFO("tsdf_mapper: integration starts %.2f m above the first sweep (z %.2f m)",
-                       c.height_threshold, a.translation.z());
-            } else {
-              ROS_INFO(
-                  "tsdf_mapper: the first sweep moves at %.2f m/s, in flight: integrating "
-                  "from it, with no take-off height threshold",
-                  speed);
+          if (takeoff_in_odom_) {
+            try {
+              takeoff = tf2::transformToEigen(tf_buffer_->lookupTransform(
+                            config_.world_frame, config_.odom_frame, msg.header.stamp)) *
+                        *takeoff_in_odom_;
+            } catch (const tf2::TransformException&) {
             }
           }
-          c.height_threshold = height_reference_;
+          if (!has_height_reference_) {
+            height_reference_ = static_cast<float>(takeoff.z());
+            has_height_reference_ = true;
+            ROS_INFO(
+                "tsdf_mapper: integration starts %.2f m above the take-off point (the "
+                "first sweep's sensor, z %.2f m in %s) or %.1f m away from it",
+                c.height_threshold, height_reference_, config_.world_frame.c_str(),
+                c.takeoff_radius);
+          }
+          c.height_threshold += height_reference_;
         }
         integrator_ = std::make_unique<tsdf::TsdfIntegrator>(layer_.get(), c);
+        if (config_.height_from_first_sweep) integrator_->setTakeOffPoint(takeoff.cast<float>());
       }
       const tsdf::IcpIntegrationResult r =
           tsdf::integrateWithIcp(sweep, pose_at, icp_.get(), &correction_, integrator_.get());
@@ -977,8 +994,9 @@ class TsdfMapperNode {
   std::unique_ptr<tsdf::EsdfLayer> esdf_layer_;
   std::unique_ptr<tsdf::EsdfIntegrator> esdf_;  // null when disabled
   std::unordered_map<tsdf::Index3, int, tsdf::Index3Hash> block_ids_;
-  float height_reference_ = 0.0f;  ///< the absolute height threshold of this run
+  float height_reference_ = 0.0f;
   bool has_height_reference_ = false;
+  std::optional<Eigen::Vector3d> takeoff_in_odom_;  ///< the first sweep's sensor in odom_frame
 
   // Worker only.
   double last_stamp_ = 0.0;

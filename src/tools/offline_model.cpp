@@ -317,16 +317,9 @@ hm::common::Trajectory buildModel(rosbag::Bag& bag, const Options& options,
   hm::common::Stopwatch watch;
   hm::tsdf::TsdfLayer layer(options.voxel_size, options.voxels_per_side);
   hm::tsdf::IntegratorConfig config = options.integrator;
-  // The height threshold counts from the first pose (the take-off point), unless
-  // the run begins in flight.
-  const hm::common::StampedPose& first = trajectory.poses().front();
-  const auto next = trajectory.at(first.stamp + 0.1);
-  const Eigen::Vector3d p0 = (first.transform() * base_T_sensor).translation();
-  const double speed = next ? ((next->transform() * base_T_sensor).translation() - p0).norm() /
-                                  std::max(1e-6, next->stamp - first.stamp)
-                            : 0.0;
-  config.height_threshold =
-      hm::tsdf::takeOffHeightThreshold(config.height_threshold, p0.z(), speed);
+  // The height threshold counts from the first pose (the take-off point).
+  config.height_threshold += static_cast<float>(
+      (trajectory.poses().front().transform() * base_T_sensor).translation().z());
   hm::tsdf::TsdfIntegrator integrator(&layer, config);
   const hm::tsdf::TsdfIcp aligner(layer, options.icp);
   hm::tsdf::IcpCorrection correction;
@@ -589,6 +582,10 @@ int main(int argc, char** argv) {
       ->check(CLI::NonNegativeNumber);
   app.add_option("--height-threshold", t.height_threshold,
                  "m above the first pose before anything is fused");
+  app.add_option("--takeoff-radius", t.takeoff_radius,
+                 "m (horizontally) from the first pose after which fusing starts at any height "
+                 "(a bag recorded in flight; 0: off)")
+      ->check(CLI::NonNegativeNumber);
   app.add_option("--behind-truncation-voxels", t.behind_truncation_voxels,
                  "voxels; with normal distances the band ends this far behind the surface "
                  "(0: at the truncation)")

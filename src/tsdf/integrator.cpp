@@ -195,14 +195,14 @@ TsdfIntegrator::TsdfIntegrator(TsdfLayer* layer, const IntegratorConfig& config)
   if (!(config_.truncation_voxels > 0.0f) || !(config_.max_range > 0.0f) ||
       !(config_.robot_radius >= 0.0f) || !(config_.max_weight > 0.0f) ||
       !(config_.weight_min_range > 0.0f) || std::isnan(config_.height_threshold) ||
-      config_.threads < 1 || !(config_.behind_truncation_voxels >= 0.0f) ||
-      !(config_.normal_max_range_jump > 0.0f) || !(config_.normal_min_cos_incidence >= 0.0f) ||
-      !(config_.normal_min_cos_incidence < 1.0f)) {
+      !(config_.takeoff_radius >= 0.0f) || config_.threads < 1 ||
+      !(config_.behind_truncation_voxels >= 0.0f) || !(config_.normal_max_range_jump > 0.0f) ||
+      !(config_.normal_min_cos_incidence >= 0.0f) || !(config_.normal_min_cos_incidence < 1.0f)) {
     throw std::invalid_argument(
         "TSDF integrator: truncation_voxels, max_range, max_weight, weight_min_range and "
-        "normal_max_range_jump must be positive, robot_radius and behind_truncation_voxels "
-        "non-negative, normal_min_cos_incidence in [0, 1), height_threshold a number and "
-        "threads >= 1");
+        "normal_max_range_jump must be positive, robot_radius, behind_truncation_voxels and "
+        "takeoff_radius non-negative, normal_min_cos_incidence in [0, 1), height_threshold a "
+        "number and threads >= 1");
   }
   truncation_ = config_.truncation_voxels * layer_->voxelSize();
   behind_ = config_.behind_truncation_voxels > 0.0f
@@ -210,14 +210,17 @@ TsdfIntegrator::TsdfIntegrator(TsdfLayer* layer, const IntegratorConfig& config)
                 : truncation_;
 }
 
-float takeOffHeightThreshold(float threshold, double first_z, double first_speed) {
-  if (first_speed > kInFlightSpeed) return -std::numeric_limits<float>::infinity();
-  return threshold + static_cast<float>(first_z);
-}
-
 bool TsdfIntegrator::checkHeight(const Eigen::Vector3f& sensor_origin, size_t n,
                                  IntegrationStats* stats) {
-  if (!started_ && sensor_origin.z() > config_.height_threshold) started_ = true;
+  if (!has_first_origin_) {
+    first_origin_ = sensor_origin.head<2>();
+    has_first_origin_ = true;
+  }
+  if (!started_ && (sensor_origin.z() > config_.height_threshold ||
+                    (config_.takeoff_radius > 0.0f &&
+                     (sensor_origin.head<2>() - first_origin_).norm() > config_.takeoff_radius))) {
+    started_ = true;
+  }
   if (!started_) stats->skipped_below_height += n;
   return started_;
 }

@@ -64,7 +64,9 @@ TEST(Replay, BuildsTheMeshInHullFromTheMarkerSightings) {
   Status status(nh);
 
   // 18 s of the default hull survey from 30 s in, as the MAV comes round the bow
-  // to the marker (first seen some 7 s into the bag), with the default OS1-64.
+  // to the marker (first seen some 7 s into the bag; by then it is more than
+  // takeoff_radius from where the bag began, so it is mapped from there), with
+  // the default OS1-64.
   test::TempDir dir;
   sim::SurveyConfig c;
   c.world = "hull";
@@ -85,6 +87,12 @@ TEST(Replay, BuildsTheMeshInHullFromTheMarkerSightings) {
   ASSERT_EQ(play.status, 0) << play.output;
   ros::WallDuration(3.0).sleep();  // the last sweeps through the nodes, a status from each
 
+  hull_modelling::SaveFile save;
+  save.request.path = dir.file("mesh.ply");
+  ASSERT_TRUE(ros::service::call("/tsdf_mapper/save_mesh", save));
+  ASSERT_TRUE(save.response.success) << save.response.message;
+  ros::WallDuration(0.5).sleep();  // the status the save published
+
   const std::string aligner = "/marker_frame: alignment", mapper = "/tsdf_mapper: mapping";
   EXPECT_EQ(status.message(aligner), "aligned");
   EXPECT_GE(status.value(aligner, "sightings_accepted"), 2.0);
@@ -92,11 +100,6 @@ TEST(Replay, BuildsTheMeshInHullFromTheMarkerSightings) {
   // Sweeps before the first sighting wait for `hull`; after it they are mapped.
   EXPECT_GT(status.value(mapper, "dropped_waiting_for_world_frame"), 0.0);
   EXPECT_GE(status.value(mapper, "integrated"), 50.0);
-
-  hull_modelling::SaveFile save;
-  save.request.path = dir.file("mesh.ply");
-  ASSERT_TRUE(ros::service::call("/tsdf_mapper/save_mesh", save));
-  ASSERT_TRUE(save.response.success) << save.response.message;
   const common::TriangleMesh mesh = common::readPly(save.request.path);
   const common::TriangleMesh truth = common::readPly(dir.file("ground_truth/mesh.ply"));
 

@@ -457,8 +457,9 @@ size_t TsdfMapperNode::triangles_ = 0;
 // and at once: sweeps arriving at 10 Hz are not dropped as busy behind a wait
 // for the transform (tf_timeout is 1 s here).
 TEST_F(TsdfMapperNode, SweepsBeforeHullExistsAreCountedAsWaitingForIt) {
+  // The first sweep three times (the next test starts from it again).
   for (size_t i = 0; i < 3; ++i) {
-    points_->publish(replay_->sweeps[i]);
+    points_->publish(replay_->sweeps.front());
     ros::WallDuration(0.1).sleep();
   }
   const Counters c = status_->waitFor("handled", 3);

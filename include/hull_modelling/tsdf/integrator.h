@@ -46,9 +46,13 @@ struct IntegratorConfig {
   /// Points closer than this belong to the robot and are dropped, m (min range).
   float robot_radius = 0.55f;
   /// Nothing is integrated until the sensor origin first climbs above this height
-  /// (z in the world frame), so the take-off ground stays out of the model, m.
-  /// The pipelines count it from the take-off point (takeOffHeightThreshold).
+  /// (z in the world frame; the pipelines count it from the first sweep, the
+  /// take-off point), so the take-off ground stays out of the model, m...
   float height_threshold = 1.5f;
+  /// ...or until it is this far (horizontally) from where it was at the first
+  /// cloud: a run that begins in flight (a bag recorded after take-off) has no
+  /// take-off to keep out and is mapped once the robot has moved on, m (0: off).
+  float takeoff_radius = 3.0f;
   /// Cap on a voxel's accumulated weight (lets the map follow slow changes).
   float max_weight = 1000.0f;
   /// Measurement weight 1 / max(range, weight_min_range)^2: near returns count
@@ -101,16 +105,6 @@ struct IntegrationStats {
   size_t voxel_updates = 0;         ///< voxel updates applied
 };
 
-/// A robot whose first sweep moves faster than this is in flight: its run has
-/// no take-off to keep out of the model, m/s.
-constexpr double kInFlightSpeed = 0.3;
-
-/// The absolute IntegratorConfig::height_threshold of a run whose first sweep's
-/// sensor is at height `first_z` and moves at `first_speed` (m/s): `threshold`
-/// above it when the robot starts at rest (a take-off), and no threshold (minus
-/// infinity) when the run begins in flight, as a bag recorded after take-off does.
-float takeOffHeightThreshold(float threshold, double first_z, double first_speed);
-
 class TsdfIntegrator {
  public:
   /// world_T_sensor(t) for an absolute time t, s.
@@ -138,10 +132,19 @@ class TsdfIntegrator {
   IntegrationStats integrateSweep(const common::PointCloud& sweep,
                                   const PoseFunction& world_T_sensor_at);
 
+  /// Where the robot took off (the sensor's position in the world frame), from
+  /// which takeoff_radius counts; by default where it was at the first cloud.
+  void setTakeOffPoint(const Eigen::Vector3f& sensor_origin) {
+    first_origin_ = sensor_origin.head<2>();
+    has_first_origin_ = true;
+  }
   /// Whether the sensor has been above the height threshold (integration started).
   bool integrationStarted() const { return started_; }
   /// Forgets that integration started (the layer itself is left alone).
-  void reset() { started_ = false; }
+  void reset() {
+    started_ = false;
+    has_first_origin_ = false;
+  }
 
   const IntegratorConfig& config() const { return config_; }
   TsdfLayer* layer() const { return layer_; }
@@ -175,7 +178,9 @@ class TsdfIntegrator {
   float truncation_;
   float behind_;
   bool started_ = false;
-  std::vector<Ray, Eigen::aligned_allocator<Ray>> rays_;  ///< scratch, reused between calls
+  bool has_first_origin_ = false;
+  Eigen::Vector2f first_origin_ = Eigen::Vector2f::Zero();  ///< x, y of the first cloud's sensor
+  std::vector<Ray, Eigen::aligned_allocator<Ray>> rays_;    ///< scratch, reused between calls
 };
 
 }  // namespace tsdf

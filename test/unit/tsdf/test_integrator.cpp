@@ -971,20 +971,37 @@ TEST(TsdfIntegratorNormals, ThinSlabSeenFromBothSidesKeepsNoSpuriousSurface) {
   EXPECT_GT(farthest(normalConfig()), 0.15f);
 }
 
-// A run that starts at rest counts the height threshold from its first sweep (the
-// take-off point); one that starts in flight has none.
-TEST(TakeOffHeightThreshold, FromTheTakeOffPointOrNoneInFlight) {
-  EXPECT_FLOAT_EQ(tsdf::takeOffHeightThreshold(1.5f, -1.4, 0.0), 0.1f);
-  EXPECT_FLOAT_EQ(tsdf::takeOffHeightThreshold(1.5f, 2.0, 0.29), 3.5f);
-  EXPECT_EQ(tsdf::takeOffHeightThreshold(1.5f, 2.0, 0.31), -std::numeric_limits<float>::infinity());
-  // With no threshold the first sweep in flight is integrated, even below z = 0.
+// Integration starts when the sensor climbs above the height threshold or, in a
+// run that begins in flight, once it is takeoff_radius away from the first cloud.
+TEST(TsdfIntegrator, StartsAboveTheHeightThresholdOrAwayFromTheFirstCloud) {
+  const std::vector<Eigen::Vector3f> wall = {Eigen::Vector3f(2, 0, 0), Eigen::Vector3f(2, 0.1f, 0)};
+  auto at = [](float x, float y, float z) {
+    return Eigen::Isometry3f(Eigen::Translation3f(x, y, z));
+  };
+  for (const float radius : {3.0f, 0.0f}) {
+    tsdf::TsdfLayer layer(0.1f, 8);
+    tsdf::IntegratorConfig c;
+    c.height_threshold = 1.5f;
+    c.takeoff_radius = radius;
+    tsdf::TsdfIntegrator integrator(&layer, c);
+    EXPECT_EQ(integrator.integrate(at(0, 0, 1), wall).skipped_below_height, 2u);
+    // 2.9 m away and still low: not yet.
+    EXPECT_EQ(integrator.integrate(at(2.0f, 2.1f, 1), wall).skipped_below_height, 2u);
+    EXPECT_FALSE(integrator.integrationStarted());
+    // 3.2 m away (the height does not count): started, unless the radius is off.
+    const tsdf::IntegrationStats s = integrator.integrate(at(-3.2f, 0, 1), wall);
+    EXPECT_EQ(integrator.integrationStarted(), radius > 0) << radius;
+    if (radius > 0) EXPECT_GT(s.voxel_updates, 0u);
+    // Above the threshold: started either way.
+    integrator.integrate(at(0, 0, 1.6f), wall);
+    EXPECT_TRUE(integrator.integrationStarted());
+    // After reset() the next cloud is the first again.
+    integrator.reset();
+    integrator.integrate(at(10, 0, 1), wall);
+    EXPECT_FALSE(integrator.integrationStarted());
+  }
   tsdf::TsdfLayer layer(0.1f, 8);
-  tsdf::IntegratorConfig c;
-  c.height_threshold = tsdf::takeOffHeightThreshold(1.5f, -3.0, 1.0);
-  tsdf::TsdfIntegrator integrator(&layer, c);
-  const tsdf::IntegrationStats stats = integrator.integrate(
-      Eigen::Isometry3f(Eigen::Translation3f(0.0f, 0.0f, -3.0f)), {Eigen::Vector3f(2, 0, 0)});
-  EXPECT_EQ(stats.skipped_below_height, 0u);
-  EXPECT_GT(stats.voxel_updates, 0u);
-  EXPECT_TRUE(integrator.integrationStarted());
+  tsdf::IntegratorConfig bad;
+  bad.takeoff_radius = -1.0f;
+  EXPECT_THROW(tsdf::TsdfIntegrator(&layer, bad), std::invalid_argument);
 }

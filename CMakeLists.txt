@@ -317,9 +317,11 @@ hull_modelling_add_test(test_tsdf
     test/unit/tsdf/test_integrator.cpp
     test/unit/tsdf/test_icp.cpp
     test/unit/tsdf/test_esdf.cpp
+    test/unit/tsdf/test_range_completeness.cpp
   LIBS hull_modelling_tsdf)
 if(TARGET test_tsdf)
-  target_link_libraries(test_tsdf hull_modelling_sim)  # test_icp: simulated hull survey
+  # test_icp, test_range_completeness: simulated surveys, meshes against the truth.
+  target_link_libraries(test_tsdf hull_modelling_sim hull_modelling_mesh)
 endif()
 hull_modelling_add_benchmark(tsdf_icp
   SOURCES bench/bench_tsdf_icp.cpp
@@ -341,6 +343,7 @@ add_library(hull_modelling_mesh
   src/mesh/closest_point.cpp
   src/mesh/compare.cpp
   src/mesh/colour.cpp
+  src/mesh/completeness.cpp
   src/mesh/refine.cpp
 )
 target_include_directories(hull_modelling_mesh PUBLIC include)
@@ -358,6 +361,7 @@ hull_modelling_add_test(test_mesh
     test/unit/mesh/test_align.cpp
     test/unit/mesh/test_closest_point.cpp
     test/unit/mesh/test_compare.cpp
+    test/unit/mesh/test_completeness.cpp
     test/unit/mesh/test_refine.cpp
   LIBS hull_modelling_mesh)
 hull_modelling_add_executable(refine_mesh

@@ -73,7 +73,7 @@ int main(int argc, char** argv) {
   bool all_met = true;
   for (const Case& c : {Case{0.15f, 3000.0}, Case{0.10f, 8000.0}}) {
     if (only_voxel > 0.0f && std::abs(c.voxel - only_voxel) > 1e-4f) continue;
-    tsdf::IntegratorConfig ic = tsdf::IntegratorConfig::forLidar(true);  // as the node
+    tsdf::IntegratorConfig ic = tsdf::IntegratorConfig::forLidar();  // as the node
     ic.carve_free_space = true;
     tsdf::EsdfConfig ec;  // defaults: 3 m, band of 1 voxel
     if (tolerance >= 0.0f) ec.site_tolerance_voxels = tolerance;

@@ -1,12 +1,21 @@
-// Speed of the TSDF integration on a simulated MAV hull survey: every 64x1024
-// sweep is deskewed with the ground-truth poses and integrated (exact ray casting,
-// 2 threads, 50 m range, no carving; IntegratorConfig::forLidar(false) and
-// MesherConfig::forLidar(false), as offline_model --poses uses them).
+// Speed, accuracy and completeness of the TSDF integration with true poses, on
+// simulated 60 s MAV surveys: the hull at the default standoff (8 m from its
+// side), the hull from 16 m, and the storage tank (its far wall 30 m and more
+// away). Every 64x1024 sweep is deskewed with the ground-truth poses and
+// integrated (exact ray casting, 2 threads, 50 m range, no carving;
+// IntegratorConfig::forLidar() and MesherConfig::forLidar(), as
+// offline_model and tsdf_mapper use them), at 0.15 and 0.10 m voxels.
 //   targets: median time per sweep (deskew included) < 20 ms at 0.15 m voxels and
-//            < 30 ms at 0.10 m on 2 cores; at 0.10 m the mesh vertices near the
-//            structure lie within 0.012 m of it on average and 95 % within 0.025 m,
-//            and the mesh covers at least 98 % of the structure surface the LiDAR saw.
-// Usage: bench_tsdf [SECONDS]  (simulated survey length, default 60)
+//            < 30 ms at 0.10 m on 2 cores (default hull survey); at 0.10 m the mesh
+//            vertices near the structure lie within 0.008 m of it on average and
+//            95 % within 0.020 m; at both sizes the mesh lies within a voxel of at
+//            least 99 % of the structure surface the LiDAR saw (sampled uniformly
+//            on the true surface every 5 cm, seen where a return fell within
+//            5 cm) in every band of distance from the sensor up to 30 m, and 94 %
+//            from 30 to 50 m. Parts thinner than 12 cm (railings, posts, stair
+//            treads), which a voxel grid cannot represent, are reported apart.
+// Usage: bench_tsdf [SECONDS [CASE]]  (simulated survey length, default 60; one
+// case only: hull, hull_16m or tank)
 
 #include <algorithm>
 #include <chrono>
@@ -16,7 +25,6 @@
 #include <fstream>
 #include <map>
 #include <string>
-#include <unordered_map>
 #include <vector>
 
 #include "bench_support.h"
@@ -25,6 +33,7 @@
 #include "hull_modelling/common/timing.h"
 #include "hull_modelling/common/trajectory.h"
 #include "hull_modelling/mesh/closest_point.h"
+#include "hull_modelling/mesh/completeness.h"
 #include "hull_modelling/sim/survey.h"
 #include "hull_modelling/tsdf/deskew.h"
 #include "hull_modelling/tsdf/integrator.h"
@@ -38,45 +47,12 @@ using namespace hull_modelling;
 namespace {
 
 // Mapping with given poses as offline_model does it (forLidar): distances to the
-// tangent plane of each return (normals from the sweep's grid), a band of one
-// voxel behind the surface, and no cube across a jump of more than two voxels.
-tsdf::IntegratorConfig integratorConfig() { return tsdf::IntegratorConfig::forLidar(false); }
+// tangent plane of each return (normals from the sweep's grid) over its
+// footprint, a band of one voxel behind the surface, and no cube across a jump of
+// more than two voxels.
+tsdf::IntegratorConfig integratorConfig() { return tsdf::IntegratorConfig::forLidar(); }
 
-tsdf::MesherConfig mesherConfig() { return tsdf::MesherConfig::forLidar(false); }
-
-// A sample of the structure surface that the LiDAR saw: the closest true
-// surface point of a return within the integrator's range limits, one per 5 cm cell.
-struct SeenPoint {
-  Eigen::Vector3f point;
-  sim::Material material;
-};
-
-std::vector<SeenPoint> seenSurface(const std::vector<common::PointCloud>& sweeps,
-                                   const tsdf::SensorPoseFunction& hull_T_sensor,
-                                   const sim::World& world, const tsdf::IntegratorConfig& config) {
-  const mesh::ClosestPointQuery truth(world.structure.mesh);
-  const float cell = 0.05f;
-  std::unordered_map<tsdf::Index3, SeenPoint, tsdf::Index3Hash> cells;
-  for (size_t s = 0; s < sweeps.size(); s += 2) {
-    const common::PointCloud& sweep = sweeps[s];
-    for (size_t i = 0; i < sweep.size(); i += 3) {
-      if (!sweep.isValid(i)) continue;
-      const float range = sweep.points[i].norm();
-      if (range < config.robot_radius || range > config.max_range) continue;  // never integrated
-      const double t = sweep.stamp + (sweep.time.empty() ? 0.0 : sweep.time[i]);
-      const Eigen::Vector3d p = hull_T_sensor(t) * sweep.points[i].cast<double>();
-      const mesh::ClosestPoint c = truth.closest(p, 0.1);
-      if (!c.found()) continue;  // the quays, the ground
-      const Eigen::Vector3f q = c.point.cast<float>();
-      const tsdf::Index3 key = (q / cell).array().floor().cast<int>();
-      cells.emplace(key, SeenPoint{q, world.structure.materials[c.triangle]});
-    }
-  }
-  std::vector<SeenPoint> out;
-  out.reserve(cells.size());
-  for (const auto& kv : cells) out.push_back(kv.second);
-  return out;
-}
+tsdf::MesherConfig mesherConfig() { return tsdf::MesherConfig::forLidar(); }
 
 // Peak resident memory of this process, MB (VmHWM).
 double peakResidentMb() {
@@ -94,33 +70,38 @@ double peakResidentMb() {
 }
 
 // Accuracy (distance of each mesh vertex within 0.5 m of the true structure to
-// its surface; the quays and the ground are not part of the ground truth) and
-// coverage (seen surface samples within one voxel of the mesh), with a
-// breakdown by material.
+// its surface; the quays and the ground are not part of the ground truth), with
+// a breakdown by material, and completeness by distance band.
 bool evaluateMesh(tsdf::TsdfLayer& layer, const sim::World& world,
-                  const std::vector<SeenPoint>& seen, const std::string& p) {
+                  const std::vector<mesh::SurfaceSample>& seen, const std::string& p,
+                  bool accuracy_targets) {
   tsdf::MeshIntegrator mesher(&layer, mesherConfig());
   mesher.update(false);
   const common::TriangleMesh mesh = mesher.combinedMesh();
   bench::info(p + "mesh_triangles", static_cast<double>(mesh.triangles.size()), "triangles");
   const mesh::ClosestPointQuery truth(world.structure.mesh);
+  const mesh::ClosestPointQuery surroundings(bench::surroundingsInHull(world));
+  // Parts thinner than about a voxel (railings, posts, stair treads) cannot be
+  // represented by a 0.10 m TSDF; shown apart.
+  const std::vector<bool> thin_triangle = bench::thinTriangles(world.structure.mesh, 0.12f);
   std::vector<double> distances, thin, thick;
   std::map<sim::Material, std::vector<double>> by_material;
-  for (const bench::VertexError& e : bench::vertexErrors(mesh, truth)) {
+  for (const bench::VertexError& e :
+       bench::vertexErrors(mesh, truth, Eigen::Isometry3d::Identity(), &surroundings)) {
     distances.push_back(e.distance);
     by_material[world.structure.materials[e.triangle]].push_back(e.distance);
-    // Parts thinner than about a voxel (railings, posts: triangles with an edge
-    // under 12 cm) cannot be represented by a 0.10 m TSDF; shown apart.
-    const Eigen::Vector3i& t = world.structure.mesh.triangles[e.triangle];
-    const auto& w = world.structure.mesh.vertices.points;
-    const float shortest = std::min(
-        {(w[t[0]] - w[t[1]]).norm(), (w[t[1]] - w[t[2]]).norm(), (w[t[2]] - w[t[0]]).norm()});
-    (shortest < 0.12f ? thin : thick).push_back(e.distance);
+    (thin_triangle[e.triangle] ? thin : thick).push_back(e.distance);
   }
   const bench::DistanceSummary all = bench::summarize(distances);
   bench::info(p + "mesh_vertices_on_structure", static_cast<double>(all.count), "vertices");
-  bool met = bench::report(p + "mesh_mean_distance", all.mean, "m", 0.012, false);
-  met = bench::report(p + "mesh_p95_distance", all.p95, "m", 0.025, false) && met;
+  bool met = true;
+  if (accuracy_targets) {
+    met = bench::report(p + "mesh_mean_distance", all.mean, "m", 0.008, false) && met;
+    met = bench::report(p + "mesh_p95_distance", all.p95, "m", 0.020, false) && met;
+  } else {
+    bench::info(p + "mesh_mean_distance", all.mean, "m");
+    bench::info(p + "mesh_p95_distance", all.p95, "m");
+  }
   for (const auto& [name, d] :
        {std::pair<const char*, const std::vector<double>&>{"thin_parts", thin},
         {"other_parts", thick}}) {
@@ -136,28 +117,24 @@ bool evaluateMesh(tsdf::TsdfLayer& layer, const sim::World& world,
     bench::info(m + "mean_distance", s.mean, "m");
     bench::info(m + "p95_distance", s.p95, "m");
   }
-
-  const mesh::ClosestPointQuery model(mesh);
-  std::vector<Eigen::Vector3f> points;
-  points.reserve(seen.size());
-  for (const SeenPoint& s : seen) points.push_back(s.point);
-  const std::vector<double> to_mesh = model.distances(points, 1.0);
-  size_t covered = 0;
-  std::map<sim::Material, std::pair<size_t, size_t>> cover_by_material;
-  for (size_t i = 0; i < seen.size(); ++i) {
-    const bool ok = to_mesh[i] <= layer.voxelSize();
-    covered += ok;
-    auto& c = cover_by_material[seen[i].material];
-    c.first += ok;
-    ++c.second;
+  // Completeness of what a voxel grid can represent (targets), and of the thin parts.
+  std::vector<mesh::SurfaceSample> thin_seen, other_seen;
+  for (const mesh::SurfaceSample& x : seen) {
+    (thin_triangle[x.triangle] ? thin_seen : other_seen).push_back(x);
   }
-  bench::info(p + "seen_surface_samples", static_cast<double>(seen.size()), "samples");
-  met = bench::report(p + "coverage", seen.empty() ? 0.0 : double(covered) / seen.size(),
-                      "fraction", 0.98, true) &&
-        met;
-  for (const auto& [material, c] : cover_by_material) {
-    bench::info(p + "material_" + sim::materialName(material) + ".coverage",
-                double(c.first) / c.second, "fraction");
+  met = bench::reportCompleteness(p, other_seen, mesh, layer.voxelSize(), true, 0.0) && met;
+  bench::reportCompleteness(p + "thin_parts.", thin_seen, mesh, layer.voxelSize(), false, 0.0);
+  std::map<sim::Material, std::vector<mesh::SurfaceSample>> seen_by_material;
+  for (const mesh::SurfaceSample& s : seen) {
+    seen_by_material[world.structure.materials[s.triangle]].push_back(s);
+  }
+  for (const auto& [material, samples] : seen_by_material) {
+    const mesh::RangeBand all =
+        mesh::completenessByRange(samples, mesh, layer.voxelSize(), {}).back();
+    bench::info(p + "material_" + sim::materialName(material) + ".completeness", all.fraction(),
+                "fraction");
+    bench::info(p + "material_" + sim::materialName(material) + ".seen_samples",
+                static_cast<double>(all.seen), "samples");
   }
   bench::info(p + "map_memory_mb", layer.memoryBytes() / 1e6, "MB");
   bench::info(p + "process_peak_rss_mb", peakResidentMb(), "MB");
@@ -169,7 +146,7 @@ bool evaluateMesh(tsdf::TsdfLayer& layer, const sim::World& world,
 // HULL_MODELLING_OPEN3D_PYTHON is set.
 void runOpen3d(const std::vector<common::PointCloud>& sweeps,
                const tsdf::SensorPoseFunction& hull_T_sensor, const sim::World& world,
-               const std::vector<SeenPoint>& seen, const tsdf::IntegratorConfig& config,
+               const std::vector<mesh::SurfaceSample>& seen, const tsdf::IntegratorConfig& config,
                float voxel) {
   const char* python = std::getenv("HULL_MODELLING_OPEN3D_PYTHON");
   const char* script = std::getenv("HULL_MODELLING_OPEN3D_SCRIPT");
@@ -206,7 +183,7 @@ void runOpen3d(const std::vector<common::PointCloud>& sweeps,
   std::fclose(out);
   common::writePly(truth_path, world.structure.mesh);
   common::PointCloud samples;
-  for (const SeenPoint& s : seen) samples.push_back(s.point);
+  for (const mesh::SurfaceSample& s : seen) samples.push_back(s.point);
   common::writePly(seen_path, samples);
   char prefix[64];
   std::snprintf(prefix, sizeof prefix, "open3d.voxel_%03.0fmm.", voxel * 1000.0f);
@@ -216,21 +193,28 @@ void runOpen3d(const std::vector<common::PointCloud>& sweeps,
   if (std::system(command.c_str()) != 0) std::printf("Open3D failed: %s\n", command.c_str());
 }
 
-}  // namespace
+struct Case {
+  const char* name;
+  const char* world;
+  double standoff;  ///< m from the structure
+  uint32_t seed;
+  bool timed;  ///< speed targets
+};
 
-int main(int argc, char** argv) {
-  const double duration = argc > 1 ? std::atof(argv[1]) : 60.0;
-  const bench::RecordedHullSurvey survey(duration);
+// One survey at both voxel sizes; returns whether every target was met.
+bool runCase(const Case& k, double duration) {
+  const bench::RecordedSurvey survey(
+      bench::RecordedSurvey::makeConfig(k.world, duration, k.standoff, k.seed));
   const bench::SurveyRecorder& rec = survey.rec;
   const tsdf::SensorPoseFunction& hull_T_sensor = survey.hull_T_sensor;
-  const sim::SurveySimulator& simulator = survey.simulator;
-  const std::vector<SeenPoint> seen =
-      seenSurface(rec.sweeps, hull_T_sensor, simulator.world(), integratorConfig());
+  const sim::World& world = survey.simulator.world();
+  const tsdf::IntegratorConfig config = integratorConfig();
+  mesh::SeenSurface seen_surface(world.structure.mesh, 0.05f, 0.05f);
 
   bool all_met = true;
   for (const auto& [voxel, target] : {std::pair<float, double>{0.15f, 20.0}, {0.10f, 30.0}}) {
     tsdf::TsdfLayer layer(voxel, 16);
-    tsdf::TsdfIntegrator integrator(&layer, integratorConfig());
+    tsdf::TsdfIntegrator integrator(&layer, config);
     std::vector<double> times;
     size_t rays = 0, updates = 0, below = 0;
     for (const common::PointCloud& sweep : rec.sweeps) {
@@ -247,31 +231,55 @@ int main(int argc, char** argv) {
         below += s.skipped_below_height > 0;
         continue;
       }
+      // What the integrated sweeps saw (the same at both sizes).
+      if (voxel == 0.15f) {
+        bench::addSweepToSeenSurface(sweep, hull_T_sensor, config.robot_radius, config.max_range,
+                                     &seen_surface);
+      }
       times.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
       rays += s.integrated;
       updates += s.voxel_updates;
     }
-    char name[64];
-    std::snprintf(name, sizeof name, "tsdf.voxel_%03.0fmm.", voxel * 1000.0f);
+    char name[96];
+    std::snprintf(name, sizeof name, "tsdf.%s.voxel_%03.0fmm.", k.name, voxel * 1000.0f);
     const std::string p = name;
     bench::info(p + "sweeps_integrated", static_cast<double>(times.size()), "sweeps");
     bench::info(p + "sweeps_below_height", static_cast<double>(below), "sweeps");
     bench::info(p + "rays_per_sweep", times.empty() ? 0.0 : double(rays) / times.size(), "rays");
     bench::info(p + "voxel_updates_per_sweep", times.empty() ? 0.0 : double(updates) / times.size(),
                 "updates");
-    const bool met =
-        !times.empty() &&
-        bench::report(p + "median_ms", common::percentile(times, 0.5), "ms", target, false);
-    if (times.empty()) bench::report(p + "median_ms", 1e9, "ms", target, false);
+    const double median = times.empty() ? 1e9 : common::percentile(times, 0.5);
+    if (k.timed) {
+      all_met = bench::report(p + "median_ms", median, "ms", target, false) && all_met;
+    } else {
+      bench::info(p + "median_ms", median, "ms");
+    }
     bench::info(p + "p95_ms", common::percentile(times, 0.95), "ms");
     bench::info(p + "blocks", static_cast<double>(layer.blockCount()), "blocks");
     bench::info(p + "memory_mb", layer.memoryBytes() / 1e6, "MB");
-    if (voxel <= 0.10f) {
-      const bool accurate = evaluateMesh(layer, simulator.world(), seen, p);
-      all_met = all_met && accurate;
+    if (voxel == 0.15f) {
+      bench::info("tsdf." + std::string(k.name) + ".seen_surface_fraction",
+                  double(seen_surface.seenCount()) / seen_surface.sampleCount(), "fraction");
     }
-    all_met = all_met && met;
+    all_met = evaluateMesh(layer, world, seen_surface.seenSamples(), p, voxel <= 0.10f) && all_met;
+    if (k.timed && voxel <= 0.10f) {
+      runOpen3d(rec.sweeps, hull_T_sensor, world, seen_surface.seenSamples(), config, voxel);
+    }
   }
-  runOpen3d(rec.sweeps, hull_T_sensor, simulator.world(), seen, integratorConfig(), 0.10f);
+  return all_met;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const double duration = argc > 1 ? std::atof(argv[1]) : 60.0;
+  const Case cases[] = {{"hull", "hull", sim::MissionConfig().standoff, 1, true},
+                        {"hull_16m", "hull", 16.0, 2, false},
+                        {"tank", "tank", sim::MissionConfig().standoff, 3, false}};
+  const std::string only = argc > 2 ? argv[2] : "";
+  bool all_met = true;
+  for (const Case& k : cases) {
+    if (only.empty() || only == k.name) all_met = runCase(k, duration) && all_met;
+  }
   return all_met ? 0 : 1;
 }

@@ -1,15 +1,26 @@
-// Accuracy of the hull model built from our own LiDAR odometry with ICP against
-// the TSDF, on a simulated 60 s MAV survey of the hull (64x1024 sweeps, calm
-// harbour: the tide lifts the ship, no waves), fused at 0.10 m voxels.
-//   target: mean distance of the mesh vertices within 0.5 m of the true structure
-//           to its surface < 0.045 m (the Voxblox-based system's field result is
-//           0.10 m); mesh aligned to `hull` by Umeyama on the trajectory.
-//   target: median CPU time ICP adds per sweep < 5 ms (deskewing the points for it
-//           included; against the same pipeline without ICP).
-// Also reported: the same without ICP, the ICP wall time per sweep, and a drifting
-// odometry (true poses with a random-walk drift, sim::DriftModel) with and without
-// ICP: its absolute trajectory error before and after.
-// Usage: bench_tsdf_icp [SECONDS]  (simulated survey length, default 60)
+// Accuracy and completeness of the model built from our own LiDAR odometry with
+// ICP against the TSDF, on simulated 60 s MAV surveys of the hull (calm harbour:
+// the tide lifts the ship, no waves) and of the storage tank (64x1024 sweeps),
+// fused at 0.10 m voxels (and at 0.15 m with ICP); the mesh aligned to `hull` by
+// Umeyama on the trajectory.
+//   targets (hull and tank, 0.10 m): mean distance of the mesh vertices within
+//           0.5 m of the true structure to its surface < 0.010 m, 95 % < 0.025 m
+//           (hull: mean < 0.045 m as before; the Voxblox-based system's field
+//           result is 0.10 m); the mesh within a voxel of at least 98.5 % of the
+//           structure surface the LiDAR saw (sampled uniformly on the true surface,
+//           seen where a return fell within 5 cm; parts thinner than 12 cm apart),
+//           at 0.10 and 0.15 m.
+//   target (hull): median CPU time ICP adds per sweep < 5 ms (deskewing the points
+//           for it included; against the same pipeline without ICP).
+// The maps are those of IntegratorConfig::forLidar() (distances along the normals
+// over each return's footprint), as the node and offline_model build them.
+// Also reported: completeness by distance band, the same without ICP, ICP against
+// a map of distances along the rays and against one without footprints, the ICP
+// wall time per sweep, and a drifting odometry (true poses with a random-walk drift,
+// sim::DriftModel) with and without ICP: its absolute trajectory error before and
+// after.
+// Usage: bench_tsdf_icp [SECONDS [WORLD]]  (simulated survey length, default 60;
+// one world only: hull or tank)
 
 #include <time.h>
 
@@ -26,6 +37,7 @@
 #include "hull_modelling/common/trajectory.h"
 #include "hull_modelling/common/trajectory_eval.h"
 #include "hull_modelling/mesh/closest_point.h"
+#include "hull_modelling/mesh/completeness.h"
 #include "hull_modelling/odometry/lidar_odometry.h"
 #include "hull_modelling/sim/survey.h"
 #include "hull_modelling/tsdf/deskew.h"
@@ -39,8 +51,6 @@
 using namespace hull_modelling;
 
 namespace {
-
-constexpr float kVoxel = 0.10f;
 
 double threadSeconds() {
   timespec t;
@@ -60,16 +70,16 @@ double medianExtra(const std::vector<double>& with, const std::vector<double>& w
 /// One mapping pipeline: a layer, its integrator, optionally ICP, and the poses.
 struct Pipeline {
   /// `pad_height`: z of the take-off pad in the pipeline's world frame.
-  Pipeline(std::string n, bool with_icp, double pad_height)
+  Pipeline(std::string n, bool with_icp, double pad_height, float voxel = 0.10f,
+           tsdf::IntegratorConfig c = tsdf::IntegratorConfig::forLidar())
       : name(std::move(n)),
-        layer(kVoxel, 16),
-        integrator(&layer, integratorConfig(pad_height, with_icp)),
+        layer(voxel, 16),
+        integrator(&layer, withPad(c, pad_height)),
         icp(layer, tsdf::TsdfIcpConfig()),
         use_icp(with_icp) {}
 
-  static tsdf::IntegratorConfig integratorConfig(double pad_height, bool with_icp) {
-    tsdf::IntegratorConfig c = tsdf::IntegratorConfig::forLidar(with_icp);  // as offline_model
-    c.height_threshold = static_cast<float>(pad_height + 1.5);              // 1.5 m above the pad
+  static tsdf::IntegratorConfig withPad(tsdf::IntegratorConfig c, double pad_height) {
+    c.height_threshold = static_cast<float>(pad_height + 1.5);  // 1.5 m above the pad
     return c;
   }
 
@@ -106,7 +116,8 @@ class Sink : public sim::SurveySink {
  public:
   Sink(const sim::SurveySimulator& sim, const sim::VesselMotionConfig& motion,
        const Eigen::Isometry3d& base_T_sensor)
-      : sim_(sim),
+      : seen(sim.world().structure.mesh),
+        sim_(sim),
         motion_(motion),
         base_T_sensor_(base_T_sensor),
         drift_(sim::DriftConfig(), sim.startTime(), sim.endTime() + 1.0, 42) {
@@ -120,6 +131,17 @@ class Sink : public sim::SurveySink {
     pipelines.emplace_back(std::make_unique<Pipeline>("odometry", false, 0.0));
     pipelines.emplace_back(std::make_unique<Pipeline>("drift_icp", true, pad));
     pipelines.emplace_back(std::make_unique<Pipeline>("drift", false, pad));
+    pipelines.emplace_back(std::make_unique<Pipeline>("odometry_icp_150mm", true, 0.0, 0.15f));
+    // ICP against other maps: along the rays (the former default), and along the
+    // normals without footprints.
+    tsdf::IntegratorConfig rays = tsdf::IntegratorConfig::forLidar();
+    rays.normal_distance = false;
+    pipelines.emplace_back(
+        std::make_unique<Pipeline>("odometry_icp_ray_map", true, 0.0, 0.10f, rays));
+    tsdf::IntegratorConfig lone = tsdf::IntegratorConfig::forLidar();
+    lone.normal_footprint = false;
+    pipelines.emplace_back(
+        std::make_unique<Pipeline>("odometry_icp_no_footprint", true, 0.0, 0.10f, lone));
   }
 
   void lidarSweep(const std::string&, const common::PointCloud& sweep) override {
@@ -159,6 +181,7 @@ class Sink : public sim::SurveySink {
 
   std::vector<std::unique_ptr<Pipeline>> pipelines;
   common::Trajectory truth_hull, truth_earth, drifting_odometry;
+  mesh::SeenSurface seen;  ///< what the sweeps fused along our odometry saw
 
  private:
   void fuseOdometry(const common::PointCloud& sweep, double slack) {
@@ -168,6 +191,15 @@ class Sink : public sim::SurveySink {
         tsdf::trajectoryPoseFunction(odom, base_T_sensor_, slack);
     pipelines[0]->fuse(sweep, pose_at, base_T_sensor_);
     pipelines[1]->fuse(sweep, pose_at, base_T_sensor_);
+    for (size_t k : {4, 5, 6}) pipelines[k]->fuse(sweep, pose_at, base_T_sensor_);
+    if (pipelines[0]->integrator.integrationStarted()) {
+      const tsdf::SensorPoseFunction hull_T_sensor = [this](double t) {
+        return sim::earthTHull(sim_.world(), motion_, t).inverse() *
+               sim_.trajectory().state(t).pose * base_T_sensor_;
+      };
+      const tsdf::IntegratorConfig& c = pipelines[0]->integrator.config();
+      bench::addSweepToSeenSurface(sweep, hull_T_sensor, c.robot_radius, c.max_range, &seen);
+    }
   }
 
   const sim::SurveySimulator& sim_;
@@ -179,23 +211,22 @@ class Sink : public sim::SurveySink {
   std::vector<double> odometry_seconds_;
 };
 
-/// The distances of the mesh vertices within 0.5 m of the true structure, the
-/// mesh taken to `hull` by `hull_T_world`.
-bench::DistanceSummary meshError(Pipeline& p, const mesh::ClosestPointQuery& truth,
-                                 const Eigen::Isometry3d& hull_T_world) {
-  tsdf::MeshIntegrator mesher(&p.layer, tsdf::MesherConfig::forLidar(p.use_icp));
+/// The mesh of a pipeline's map.
+common::TriangleMesh meshOf(Pipeline& p) {
+  tsdf::MesherConfig c = tsdf::MesherConfig::forLidar();
+  if (!p.integrator.config().normal_distance) c.max_crossing_jump_voxels = 0.0f;  // ray map
+  tsdf::MeshIntegrator mesher(&p.layer, c);
   mesher.update(false);
-  return bench::summarize(bench::vertexErrors(mesher.combinedMesh(), truth, hull_T_world));
+  return mesher.combinedMesh();
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  const double duration = argc > 1 ? std::atof(argv[1]) : 60.0;
+// One survey through every pipeline; returns whether every target was met.
+bool runCase(const char* world, uint32_t seed, double duration) {
   sim::SurveyConfig config;
-  config.world = "hull";
+  config.world = world;
   config.scenario = "mav";
   config.duration = duration;
+  config.seed = seed;
   config.mav_camera_rate = 0.0;
   // A calm harbour, as for the odometry targets: the tide lifts the ship, no waves.
   config.motion.stopWaves();
@@ -204,27 +235,54 @@ int main(int argc, char** argv) {
   const common::Stopwatch watch;
   simulator.run(sink);
   sink.finish();
-  std::printf("%zu sweeps over %.1f s simulated, processed in %.1f s\n", sink.truth_hull.size(),
-              duration, watch.seconds());
+  std::printf("%s: %zu sweeps over %.1f s simulated, processed in %.1f s\n", world,
+              sink.truth_hull.size(), duration, watch.seconds());
+  const bool hull = std::string(world) == "hull";
+  const std::string w = std::string("tsdf_icp.") + world + ".";
 
   const mesh::ClosestPointQuery truth(simulator.world().structure.mesh);
+  const mesh::ClosestPointQuery surroundings(bench::surroundingsInHull(simulator.world()));
+  // The seen surface a voxel grid can represent (targets), and the thin parts.
+  const std::vector<bool> thin_triangle =
+      bench::thinTriangles(simulator.world().structure.mesh, 0.12f);
+  std::vector<mesh::SurfaceSample> seen, thin_seen;
+  for (const mesh::SurfaceSample& x : sink.seen.seenSamples()) {
+    (thin_triangle[x.triangle] ? thin_seen : seen).push_back(x);
+  }
   bool all_met = true;
   for (const auto& p : sink.pipelines) {
-    const std::string prefix = "tsdf_icp." + p->name + ".";
+    const std::string prefix = w + p->name + ".";
     // The pipeline's world frame to `hull`: Umeyama on its trajectory.
     const common::TrajectoryError e =
         common::absoluteTrajectoryError(p->corrected, sink.truth_hull);
-    const bench::DistanceSummary error = meshError(*p, truth, e.alignment);
+    const common::TriangleMesh mesh = meshOf(*p);
+    const bench::DistanceSummary error =
+        bench::summarize(bench::vertexErrors(mesh, truth, e.alignment, &surroundings));
     // No vertex near the structure: no model at all.
     const double mean = error.count > 0 ? error.mean : 1e9;
+    const double p95 = error.count > 0 ? error.p95 : 1e9;
     bench::info(prefix + "ate_rmse_in_hull_frame", e.rmse, "m");
     bench::info(prefix + "mesh_vertices_on_structure", static_cast<double>(error.count),
                 "vertices");
-    bench::info(prefix + "mesh_p95_distance", error.p95, "m");
-    if (p->name == "odometry_icp") {
+    const bool ours = p->name == "odometry_icp";
+    if (ours && hull) {
       all_met = bench::report("tsdf_odometry_icp_mean_0.5m", mean, "m", 0.045, false) && all_met;
+    }
+    if (ours) {
+      all_met = bench::report(prefix + "mesh_mean_distance", mean, "m", 0.010, false) && all_met;
+      all_met = bench::report(prefix + "mesh_p95_distance", p95, "m", 0.025, false) && all_met;
     } else {
       bench::info(prefix + "mesh_mean_distance", mean, "m");
+      bench::info(prefix + "mesh_p95_distance", p95, "m");
+    }
+    if (p->name.rfind("odometry", 0) == 0) {
+      // The field pipeline is targeted; the other maps with ICP are compared.
+      const bool targeted = p->name == "odometry_icp" || p->name == "odometry_icp_150mm";
+      all_met = bench::reportCompleteness(prefix, seen, mesh, p->layer.voxelSize(), false,
+                                          targeted ? 0.985 : 0.0, e.alignment) &&
+                all_met;
+      bench::reportCompleteness(prefix + "thin_parts.", thin_seen, mesh, p->layer.voxelSize(),
+                                false, 0.0, e.alignment);
     }
     if (p->use_icp) {
       bench::info(prefix + "icp_accepted", static_cast<double>(p->correction.accepted()), "sweeps");
@@ -234,15 +292,19 @@ int main(int argc, char** argv) {
       bench::info(prefix + "icp_wall_p95_ms", common::percentile(p->icp_ms, 0.95), "ms");
       bench::info(prefix + "icp_median_iterations", common::percentile(p->icp_iterations, 0.5),
                   "iterations");
-      std::printf("%s: ICP %s\n", p->name.c_str(), p->correction.summary().c_str());
+      std::printf("%s %s: ICP %s\n", world, p->name.c_str(), p->correction.summary().c_str());
     }
   }
   // CPU time ICP adds per sweep (one thread): against the same pipeline without it.
-  all_met = bench::report("tsdf_icp.odometry_icp.icp_added_cpu_median_ms",
-                          medianExtra(sink.pipelines[0]->cpu_ms, sink.pipelines[1]->cpu_ms), "ms",
-                          5.0, false) &&
-            all_met;
-  bench::info("tsdf_icp.drift_icp.icp_added_cpu_median_ms",
+  const double added = medianExtra(sink.pipelines[0]->cpu_ms, sink.pipelines[1]->cpu_ms);
+  if (hull) {
+    all_met =
+        bench::report("tsdf_icp.odometry_icp.icp_added_cpu_median_ms", added, "ms", 5.0, false) &&
+        all_met;
+  } else {
+    bench::info(w + "odometry_icp.icp_added_cpu_median_ms", added, "ms");
+  }
+  bench::info(w + "drift_icp.icp_added_cpu_median_ms",
               medianExtra(sink.pipelines[2]->cpu_ms, sink.pipelines[3]->cpu_ms), "ms");
   // The drifting odometry lives in `earth` from the start pose on: its error
   // against the true poses in `earth`, without alignment, before and after ICP.
@@ -250,15 +312,26 @@ int main(int argc, char** argv) {
       common::absoluteTrajectoryError(sink.drifting_odometry, sink.truth_earth, false);
   const common::TrajectoryError after =
       common::absoluteTrajectoryError(sink.pipelines[2]->corrected, sink.truth_earth, false);
-  bench::info("tsdf_icp.drift.ate_rmse_before_icp", before.rmse, "m");
-  bench::info("tsdf_icp.drift.ate_max_before_icp", before.max, "m");
-  bench::info("tsdf_icp.drift.ate_rmse_after_icp", after.rmse, "m");
-  bench::info("tsdf_icp.drift.ate_max_after_icp", after.max, "m");
+  bench::info(w + "drift.ate_rmse_before_icp", before.rmse, "m");
+  bench::info(w + "drift.ate_max_before_icp", before.max, "m");
+  bench::info(w + "drift.ate_rmse_after_icp", after.rmse, "m");
+  bench::info(w + "drift.ate_max_after_icp", after.max, "m");
   const common::TrajectoryError odom =
       common::absoluteTrajectoryError(sink.odometryTrajectory(), sink.truth_hull);
   const common::TrajectoryError odom_icp =
       common::absoluteTrajectoryError(sink.pipelines[0]->corrected, sink.truth_hull);
-  bench::info("tsdf_icp.odometry.ate_rmse_in_hull_frame_before_icp", odom.rmse, "m");
-  bench::info("tsdf_icp.odometry.ate_rmse_in_hull_frame_after_icp", odom_icp.rmse, "m");
+  bench::info(w + "odometry.ate_rmse_in_hull_frame_before_icp", odom.rmse, "m");
+  bench::info(w + "odometry.ate_rmse_in_hull_frame_after_icp", odom_icp.rmse, "m");
+  return all_met;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const double duration = argc > 1 ? std::atof(argv[1]) : 60.0;
+  const std::string only = argc > 2 ? argv[2] : "";
+  bool all_met = true;
+  if (only.empty() || only == "hull") all_met = runCase("hull", 1, duration) && all_met;
+  if (only.empty() || only == "tank") all_met = runCase("tank", 2, duration) && all_met;
   return all_met ? 0 : 1;
 }

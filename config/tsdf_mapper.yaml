@@ -38,24 +38,28 @@ takeoff_radius: 3.0      # m; integration also starts once the sensor is this fa
 max_weight: 1000.0       # cap on a voxel's accumulated weight
 weight_min_range: 1.0    # m; weight 1 / max(range, this)^2
 weight_drop_off: true    # behind the surface the weight falls linearly to 0 at the band's end
-# normal_distance: false # distance to the tangent plane of each return (normal from the sweep's
+normal_distance: true    # distance to the tangent plane of each return (normal from the sweep's
                          # grid) instead of along the ray: exact where a voxel sees rays on one
-                         # side only, as at the border of a view. Default: the opposite of
-                         # icp_enabled (ICP registers the sweeps better against a map of
-                         # distances along the rays; with given poses the normals are better)
+                         # side only, as at the border of a view, and a sharper model, with or
+                         # without ICP (false: along the rays)
 normal_max_range_jump: 0.05     # grid neighbours whose range differs by more than this fraction
                                 # of the point's are across a depth edge and not used
 normal_min_cos_incidence: 0.1   # flatter normals (cosine to the ray) fall back to the ray distance
+normal_max_off_plane_voxels: 0.5  # a grid neighbour farther than this (voxels) from the tangent
+                                  # plane (an edge, a thin part) leaves the normal out
+normal_footprint: true   # with normal_distance, each return also fills its share of the surface
+                         # (halfway to its grid neighbours, on its tangent plane): far returns,
+                         # spaced wider than a voxel, leave no gaps
+footprint_max_voxels: 3.0  # the widest neighbour spacing (voxels) a footprint fills
 carve_free_space: false  # also update the free space along the whole ray
 integrator_threads: 2    # threads of the integrator (>= 1)
 
 # --- mesh (MesherConfig)
 mesh_period: 1.0         # s (wall clock) between mesh updates; 0: only on ~generate_mesh
 mesh_min_weight: 0.0001  # a cube is meshed when its 8 voxels have at least this weight
-# mesh_max_crossing_jump_voxels: 0.0  # a cube is not meshed where the surface crosses an edge
-                                    # whose distances differ by more than this many voxels (views
-                                    # that disagree; meant for normal_distance); 0: off. Default: 2
-                                    # with normal_distance, 0 with ICP
+mesh_max_crossing_jump_voxels: 2.0  # a cube is not meshed where the surface crosses an edge
+                                   # whose distances differ by more than this many voxels (views
+                                   # that disagree; meant for normal_distance); 0: off
 colour_mode: height      # vertex colours: fused | intensity | height | none (LiDAR: no fused colour)
 intensity_min: 0.0       # intensity shown black (colour_mode intensity)
 intensity_max: 255.0     # intensity shown white (colour_mode intensity)

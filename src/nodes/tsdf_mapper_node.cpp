@@ -80,8 +80,8 @@ namespace {
 struct NodeConfig {
   float voxel_size = 0.15f;  ///< m
   int voxels_per_side = 16;
-  tsdf::IntegratorConfig integrator = tsdf::IntegratorConfig::forLidar(true);
-  tsdf::MesherConfig mesher = tsdf::MesherConfig::forLidar(true);
+  tsdf::IntegratorConfig integrator = tsdf::IntegratorConfig::forLidar();
+  tsdf::MesherConfig mesher = tsdf::MesherConfig::forLidar();
   tsdf::TsdfIcpConfig icp;
   tsdf::EsdfConfig esdf;
   /// The map's frame: `hull` (marker-anchored, moves with the vessel) so that
@@ -151,10 +151,7 @@ NodeConfig readConfig(const ros::NodeHandle& nh) {
   nh.param("stats_period", c.stats_period, c.stats_period);
   nh.param("warning_period", c.warning_period, c.warning_period);
 
-  // The distance kind follows ICP (see IntegratorConfig::forLidar).
   nh.param("icp_enabled", c.icp.enabled, c.icp.enabled);
-  c.integrator = tsdf::IntegratorConfig::forLidar(c.icp.enabled);
-  c.mesher = tsdf::MesherConfig::forLidar(c.icp.enabled);
   tsdf::IntegratorConfig& i = c.integrator;
   nh.param("truncation_voxels", i.truncation_voxels, i.truncation_voxels);
   nh.param("behind_truncation_voxels", i.behind_truncation_voxels, i.behind_truncation_voxels);
@@ -168,6 +165,10 @@ NodeConfig readConfig(const ros::NodeHandle& nh) {
   nh.param("normal_distance", i.normal_distance, i.normal_distance);
   nh.param("normal_max_range_jump", i.normal_max_range_jump, i.normal_max_range_jump);
   nh.param("normal_min_cos_incidence", i.normal_min_cos_incidence, i.normal_min_cos_incidence);
+  nh.param("normal_max_off_plane_voxels", i.normal_max_off_plane_voxels,
+           i.normal_max_off_plane_voxels);
+  nh.param("normal_footprint", i.normal_footprint, i.normal_footprint);
+  nh.param("footprint_max_voxels", i.footprint_max_voxels, i.footprint_max_voxels);
   nh.param("carve_free_space", i.carve_free_space, i.carve_free_space);
   nh.param("integrator_threads", i.threads, i.threads);
 

@@ -56,8 +56,8 @@ struct Options {
   bool tsdf = true;
   float voxel_size = 0.15f;
   int voxels_per_side = 16;
-  hm::tsdf::IntegratorConfig integrator = hm::tsdf::IntegratorConfig::forLidar(true);
-  hm::tsdf::MesherConfig mesher = hm::tsdf::MesherConfig::forLidar(true);
+  hm::tsdf::IntegratorConfig integrator = hm::tsdf::IntegratorConfig::forLidar();
+  hm::tsdf::MesherConfig mesher = hm::tsdf::MesherConfig::forLidar();
   hm::tsdf::TsdfIcpConfig icp;
   bool icp_given = false;  ///< --icp or --no-icp on the command line
   /// Whether the sweeps are aligned by ICP against the map: by default with the
@@ -591,17 +591,26 @@ int main(int argc, char** argv) {
                  "(0: at the truncation)")
       ->check(CLI::NonNegativeNumber);
   app.add_flag("--normal-distance,!--no-normal-distance", t.normal_distance,
-               "distances along the surface normals from the sweep's grid, else along the rays "
-               "(default: normals without ICP, rays with it)");
+               "distances along the surface normals from the sweep's grid, else along the rays");
   app.add_option("--normal-max-range-jump", t.normal_max_range_jump,
                  "fraction of the range; farther grid neighbours are across a depth edge")
       ->check(CLI::PositiveNumber);
   app.add_option("--normal-min-cos-incidence", t.normal_min_cos_incidence,
                  "flatter normals fall back to the distance along the ray")
       ->check(CLI::Range(0.0, 0.999));
+  app.add_option("--normal-max-off-plane-voxels", t.normal_max_off_plane_voxels,
+                 "voxels; a grid neighbour farther from the tangent plane (an edge, a thin part) "
+                 "leaves the normal out")
+      ->check(CLI::PositiveNumber);
+  app.add_flag("--normal-footprint,!--no-normal-footprint", t.normal_footprint,
+               "with normal distances, each return also fills its share of the surface, "
+               "halfway to its grid neighbours, so far returns leave no gaps (default: on)");
+  app.add_option("--footprint-max-voxels", t.footprint_max_voxels,
+                 "voxels; the widest neighbour spacing a footprint fills")
+      ->check(CLI::NonNegativeNumber);
   app.add_option("--mesh-max-crossing-jump-voxels", options.mesher.max_crossing_jump_voxels,
-                 "voxels; crossings between more distant values are not meshed (0: off; "
-                 "default: 2 with normal distances, 0 with ICP)")
+                 "voxels; crossings between more distant values are not meshed (views that "
+                 "disagree; 0: off)")
       ->check(CLI::NonNegativeNumber);
   app.add_flag("--carve-free-space", t.carve_free_space, "update the whole ray, not only the band");
   app.add_option("--tsdf-threads", t.threads, "threads of the integrator")
@@ -615,16 +624,6 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
     options.icp_given = app.get_option("--icp")->count() > 0;
-    // The distance kind follows ICP (IntegratorConfig::forLidar) unless given.
-    const bool icp = options.icpAgainstTheMap();
-    if (app.get_option("--normal-distance")->count() == 0) {
-      options.integrator.normal_distance =
-          hm::tsdf::IntegratorConfig::forLidar(icp).normal_distance;
-    }
-    if (app.get_option("--mesh-max-crossing-jump-voxels")->count() == 0) {
-      options.mesher.max_crossing_jump_voxels =
-          hm::tsdf::MesherConfig::forLidar(icp).max_crossing_jump_voxels;
-    }
     options.refine_config = options.refine_options.finish();
   } catch (const CLI::CallForHelp& e) {
     return app.exit(e);

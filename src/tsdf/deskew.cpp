@@ -68,5 +68,20 @@ common::PointCloud deskewSweep(const common::PointCloud& sweep,
   return out;
 }
 
+std::vector<WorldReturn> sweepInWorld(const common::PointCloud& sweep,
+                                      const SensorPoseFunction& world_T_sensor_at, float min_range,
+                                      float max_range) {
+  SweepPoses poses(sweep, world_T_sensor_at);
+  std::vector<WorldReturn> out;
+  out.reserve(sweep.size());
+  for (size_t i = 0; i < sweep.size(); ++i) {
+    if (!sweep.isValid(i)) continue;
+    const float range = sweep.points[i].norm();
+    if (range < min_range || range > max_range) continue;
+    out.push_back(WorldReturn{poses.at(i) * sweep.points[i], range});
+  }
+  return out;
+}
+
 }  // namespace tsdf
 }  // namespace hull_modelling

@@ -31,6 +31,10 @@ uint8_t blendChannel(float old_weight, uint8_t old_value, float weight, uint8_t 
 // The longest band along a ray, in band lengths along the normal.
 constexpr float kMaxStretch = 4.0f;
 
+// The rays of a footprint other than its central one start this many voxels in
+// front of the surface: enough for the crossing, not the whole truncation.
+constexpr float kFootprintFrontVoxels = 1.5f;
+
 // The per-thread part of the integration: walks every ray and applies the
 // updates of the blocks this thread owns.
 class RayCaster {
@@ -54,9 +58,11 @@ class RayCaster {
   size_t updates() const { return updates_; }
 
   // `normal`: unit, towards the sensor, or zero for the projective distance.
+  // `front`: the band starts this far in front of the surface (at most the
+  // truncation), m; carving still starts at the origin.
   void cast(const Eigen::Vector3f& origin, const Eigen::Vector3f& point, float range,
             const Eigen::Vector3f& normal, float ray_weight, const float* intensity,
-            const common::Rgb* color) {
+            const common::Rgb* color, float front) {
     const float inv_voxel = 1.0f / p_.voxel_size;
     const bool planar = normal.x() != 0.0f || normal.y() != 0.0f || normal.z() != 0.0f;
     const Eigen::Vector3f dir = (point - origin) / range;
@@ -68,7 +74,7 @@ class RayCaster {
     // projective distances keep the whole truncation behind it.
     const float behind = planar ? p_.behind : p_.truncation;
     const float drop_off_epsilon = planar ? p_.drop_off_epsilon : p_.projective_drop_off_epsilon;
-    const float start_dist = p_.carve ? 0.0f : std::max(0.0f, range - stretch * p_.truncation);
+    const float start_dist = p_.carve ? 0.0f : std::max(0.0f, range - stretch * front);
     const float end_dist = range + stretch * behind;
     // The segment in voxel units.
     const Eigen::Vector3f a = (origin + dir * start_dist) * inv_voxel;
@@ -195,14 +201,15 @@ TsdfIntegrator::TsdfIntegrator(TsdfLayer* layer, const IntegratorConfig& config)
   if (!(config_.truncation_voxels > 0.0f) || !(config_.max_range > 0.0f) ||
       !(config_.robot_radius >= 0.0f) || !(config_.max_weight > 0.0f) ||
       !(config_.weight_min_range > 0.0f) || std::isnan(config_.height_threshold) ||
-      !(config_.takeoff_radius >= 0.0f) || config_.threads < 1 ||
+      !(config_.takeoff_radius >= 0.0f) || !(config_.footprint_max_voxels >= 0.0f) ||
+      !(config_.normal_max_off_plane_voxels > 0.0f) || config_.threads < 1 ||
       !(config_.behind_truncation_voxels >= 0.0f) || !(config_.normal_max_range_jump > 0.0f) ||
       !(config_.normal_min_cos_incidence >= 0.0f) || !(config_.normal_min_cos_incidence < 1.0f)) {
     throw std::invalid_argument(
-        "TSDF integrator: truncation_voxels, max_range, max_weight, weight_min_range and "
-        "normal_max_range_jump must be positive, robot_radius, behind_truncation_voxels and "
-        "takeoff_radius non-negative, normal_min_cos_incidence in [0, 1), height_threshold a "
-        "number and threads >= 1");
+        "TSDF integrator: truncation_voxels, max_range, max_weight, weight_min_range, "
+        "normal_max_range_jump and normal_max_off_plane_voxels must be positive, robot_radius, "
+        "behind_truncation_voxels, takeoff_radius and footprint_max_voxels non-negative, "
+        "normal_min_cos_incidence in [0, 1), height_threshold a number and threads >= 1");
   }
   truncation_ = config_.truncation_voxels * layer_->voxelSize();
   behind_ = config_.behind_truncation_voxels > 0.0f
@@ -225,8 +232,8 @@ bool TsdfIntegrator::checkHeight(const Eigen::Vector3f& sensor_origin, size_t n,
   return started_;
 }
 
-Eigen::Vector3f TsdfIntegrator::gridNormal(const common::PointCloud& sweep, size_t i,
-                                           float range) const {
+Eigen::Vector3f TsdfIntegrator::gridNormal(const common::PointCloud& sweep, size_t i, float range,
+                                           Footprint* footprint) const {
   const size_t w = sweep.width, h = sweep.height;
   const size_t row = i / w, col = i % w;
   const float max_jump = config_.normal_max_range_jump * range;
@@ -234,17 +241,21 @@ Eigen::Vector3f TsdfIntegrator::gridNormal(const common::PointCloud& sweep, size
   const auto usable = [&](size_t j) -> bool {
     return sweep.isValid(j) && std::abs(sweep.points[j].norm() - range) <= max_jump;
   };
-  // The difference across point i along the grid, central when both sides count.
-  const auto tangent = [&](bool has_minus, size_t minus, bool has_plus, size_t plus,
+  // The difference across point i along the grid, central when both sides count;
+  // the footprint's extent (k: 0 row, 1 column) reaches halfway to each of them.
+  Footprint f;
+  const auto tangent = [&](bool has_minus, size_t minus, bool has_plus, size_t plus, int k,
                            Eigen::Vector3f* t) -> bool {
     const bool m = has_minus && usable(minus), q = has_plus && usable(plus);
     if (!m && !q) return false;
     *t = sweep.points[q ? plus : i] - sweep.points[m ? minus : i];
+    f.lo[k] = m ? -0.5f : 0.0f;
+    f.hi[k] = q ? 0.5f : 0.0f;
     return true;
   };
   Eigen::Vector3f along_row, along_column;
-  if (!tangent(col > 0, i - 1, col + 1 < w, i + 1, &along_row) ||
-      !tangent(row > 0, i - w, row + 1 < h, i + w, &along_column)) {
+  if (!tangent(col > 0, i - 1, col + 1 < w, i + 1, 0, &along_row) ||
+      !tangent(row > 0, i - w, row + 1 < h, i + w, 1, &along_column)) {
     return Eigen::Vector3f::Zero();
   }
   Eigen::Vector3f normal = along_row.cross(along_column);
@@ -255,6 +266,20 @@ Eigen::Vector3f TsdfIntegrator::gridNormal(const common::PointCloud& sweep, size
   const float cos_incidence = -normal.dot(sweep.points[i]) / range;
   if (cos_incidence < 0.0f) normal = -normal;
   if (std::abs(cos_incidence) < config_.normal_min_cos_incidence) return Eigen::Vector3f::Zero();
+  f.a = along_row / (f.hi[0] - f.lo[0] > 0.75f ? 2.0f : 1.0f);
+  f.b = along_column / (f.hi[1] - f.lo[1] > 0.75f ? 2.0f : 1.0f);
+  // A neighbour off the tangent plane (an edge, a thin part, the next stair
+  // tread) leaves the plane in doubt.
+  const float off = config_.normal_max_off_plane_voxels * layer_->voxelSize();
+  const size_t neighbours[4] = {i - 1, i + 1, i - w, i + w};
+  for (int k = 0; k < 4; ++k) {
+    const bool used = (k % 2 == 0 ? f.lo[k / 2] : f.hi[k / 2]) != 0.0f;
+    if (used && std::abs(normal.dot(sweep.points[neighbours[k]] - sweep.points[i])) > off) {
+      return Eigen::Vector3f::Zero();
+    }
+  }
+
+  *footprint = f;
   return normal;
 }
 
@@ -272,9 +297,10 @@ bool TsdfIntegrator::keepRange(float range, IntegrationStats* stats) const {
 }
 
 void TsdfIntegrator::addRay(const Eigen::Vector3f& origin, const Eigen::Vector3f& point,
-                            float range, size_t source, const Eigen::Vector3f& normal) {
+                            float range, size_t source, const Eigen::Vector3f& normal,
+                            const Footprint& footprint) {
   const float r = std::max(range, config_.weight_min_range);
-  rays_.push_back(Ray{origin, point, normal, range, 1.0f / (r * r), source});
+  rays_.push_back(Ray{origin, point, normal, footprint, range, 1.0f / (r * r), source});
 }
 
 IntegrationStats TsdfIntegrator::integrate(const Eigen::Isometry3f& world_T_sensor,
@@ -336,9 +362,20 @@ IntegrationStats TsdfIntegrator::integrateSweep(const common::PointCloud& sweep,
     const float range = p.norm();
     if (!keepRange(range, &stats)) continue;
     const Eigen::Isometry3f& world_T_sensor = poses.at(i);
-    Eigen::Vector3f normal = Eigen::Vector3f::Zero();
-    if (grid) normal = world_T_sensor.linear() * gridNormal(sweep, i, range);
-    addRay(world_T_sensor.translation(), world_T_sensor * p, range, i, normal);
+    if (!grid) {
+      addRay(world_T_sensor.translation(), world_T_sensor * p, range, i);
+      continue;
+    }
+    Footprint footprint;
+    const Eigen::Matrix3f& r = world_T_sensor.linear();
+    const Eigen::Vector3f normal = r * gridNormal(sweep, i, range, &footprint);
+    if (config_.normal_footprint) {
+      footprint.a = r * footprint.a;
+      footprint.b = r * footprint.b;
+    } else {
+      footprint = Footprint();
+    }
+    addRay(world_T_sensor.translation(), world_T_sensor * p, range, i, normal, footprint);
   }
   castRays(sweep.intensity.empty() ? nullptr : &sweep.intensity,
            sweep.colors.empty() ? nullptr : &sweep.colors, &stats);
@@ -364,11 +401,41 @@ void TsdfIntegrator::castRays(const std::vector<float>* intensity,
   // The result does not depend on the thread count, so small clouds use one.
   const int threads = rays_.size() < 1024 ? 1 : config_.threads;
   std::mutex layer_mutex;
+  const float voxel = layer_->voxelSize();
+  const float max_step = config_.footprint_max_voxels * voxel;
+  const float front = std::min(truncation_, kFootprintFrontVoxels * voxel);
   auto work = [&](RayCaster* caster) {
     for (const Ray& ray : rays_) {
-      caster->cast(ray.origin, ray.point, ray.range, ray.normal, ray.weight,
-                   intensity ? &(*intensity)[ray.source] : nullptr,
-                   colors ? &(*colors)[ray.source] : nullptr);
+      const float* i = intensity ? &(*intensity)[ray.source] : nullptr;
+      const common::Rgb* c = colors ? &(*colors)[ray.source] : nullptr;
+      // The footprint's extent along a and b, m, at most max_step each.
+      const Footprint& f = ray.footprint;
+      float la = f.a.norm(), lb = f.b.norm();
+      const float sa = la > max_step ? max_step / la : 1.0f;
+      const float sb = lb > max_step ? max_step / lb : 1.0f;
+      const float ea = (f.hi[0] - f.lo[0]) * la * sa, eb = (f.hi[1] - f.lo[1]) * lb * sb;
+      if (ea <= voxel && eb <= voxel) {
+        caster->cast(ray.origin, ray.point, ray.range, ray.normal, ray.weight, i, c, truncation_);
+        continue;
+      }
+      // Rays through the footprint a voxel apart or less, each with the ray's
+      // weight (each crosses about the voxels a lone ray would); only the
+      // central one reaches the whole truncation in front, the others the
+      // voxels next to the surface.
+      const int na = std::max(1, static_cast<int>(std::ceil(ea / voxel)));
+      const int nb = std::max(1, static_cast<int>(std::ceil(eb / voxel)));
+      for (int ka = 0; ka < na; ++ka) {
+        const float u = sa * (f.lo[0] + (ka + 0.5f) / na * (f.hi[0] - f.lo[0]));
+        for (int kb = 0; kb < nb; ++kb) {
+          const float v = sb * (f.lo[1] + (kb + 0.5f) / nb * (f.hi[1] - f.lo[1]));
+          const Eigen::Vector3f q = ray.point + u * f.a + v * f.b;
+          const float range = (q - ray.origin).norm();
+          if (!(range > 0.0f)) continue;
+          const bool central = std::abs(u) + std::abs(v) < 1e-6f;
+          caster->cast(ray.origin, q, range, ray.normal, ray.weight, i, c,
+                       central ? truncation_ : front);
+        }
+      }
     }
   };
   std::vector<RayCaster> casters;

@@ -710,7 +710,7 @@ TEST_F(TsdfMapperNode, SaveMapResetAndLoadMapRestoreTheMesh) {
   ASSERT_TRUE(markers_->waitForMoreThan(arrays));
   // The markers are the whole mesh of the saved map.
   tsdf::TsdfLayer saved_layer = tsdf::loadLayer(out.file("map.tsdf"));
-  tsdf::MeshIntegrator full(&saved_layer, tsdf::MesherConfig::forLidar(true));  // as the node
+  tsdf::MeshIntegrator full(&saved_layer, tsdf::MesherConfig::forLidar());  // as the node
   full.update(false);
   EXPECT_EQ(markers_->triangles(), full.triangleCount());
   ASSERT_TRUE(callFile("save_map", out.file("again.tsdf")).success);

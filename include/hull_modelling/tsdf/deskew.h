@@ -57,5 +57,17 @@ class SweepPoses {
 common::PointCloud deskewSweep(const common::PointCloud& sweep,
                                const SensorPoseFunction& world_T_sensor_at);
 
+/// A return of a sweep in the world frame and its range from the sensor.
+struct WorldReturn {
+  Eigen::Vector3f point;
+  float range;
+};
+
+/// The sweep's valid points with a range in [min_range, max_range], each placed
+/// in the world frame with the pose at its own time. Throws as SweepPoses does.
+std::vector<WorldReturn> sweepInWorld(const common::PointCloud& sweep,
+                                      const SensorPoseFunction& world_T_sensor_at, float min_range,
+                                      float max_range);
+
 }  // namespace tsdf
 }  // namespace hull_modelling

@@ -75,21 +75,32 @@ struct IntegratorConfig {
   /// Normals more oblique to the ray than this (cosine of the incidence angle)
   /// are not trusted: the projective distance is used.
   float normal_min_cos_incidence = 0.1f;
+  /// Nor is a normal with a grid neighbour farther than this from the point's
+  /// tangent plane (an edge, a thin part, the next stair tread), in voxels.
+  float normal_max_off_plane_voxels = 0.5f;
+  /// With normal_distance, each return with a normal also stands for its share
+  /// of the surface: the parallelogram on its tangent plane halfway to its grid
+  /// neighbours, cast as parallel rays a voxel apart. Far returns, spaced wider
+  /// than a voxel, then leave no gaps between them.
+  bool normal_footprint = false;
+  /// The footprint spans at most this many voxels between neighbours (a wider
+  /// spacing, as at grazing incidence far away, is filled this far only).
+  float footprint_max_voxels = 3.0f;
   /// Also update (carve) the free space along the whole ray from the sensor.
   bool carve_free_space = false;
   /// Worker threads (>= 1).
   int threads = 2;
 
   /// The configuration for organized LiDAR sweeps that the node and the offline
-  /// tools start from. Without ICP against the map (poses taken as given):
-  /// distances along the grid normals, with a band of one voxel behind the
-  /// surface (simulated hull survey at 0.10 m, true poses: mesh p95 0.014 m
-  /// against 0.041 m along the rays). With ICP: distances along the rays, whose
-  /// map ICP registers the sweeps against better (with our odometry, median
-  /// error of the model 0.009 m against 0.017 m with normal distances).
-  static IntegratorConfig forLidar(bool icp_against_the_map) {
+  /// tools start from, with or without ICP against the map: distances along the
+  /// grid normals over each return's footprint, with a band of one voxel behind
+  /// the surface (bench_tsdf and bench_tsdf_icp: sharper and more complete than
+  /// distances along the rays, at every range, with true poses and along our
+  /// odometry with ICP).
+  static IntegratorConfig forLidar() {
     IntegratorConfig c;
-    c.normal_distance = !icp_against_the_map;
+    c.normal_distance = true;
+    c.normal_footprint = true;
     c.behind_truncation_voxels = 1.0f;  // used by distances along a normal only
     return c;
   }
@@ -103,6 +114,16 @@ struct IntegrationStats {
   size_t skipped_too_far = 0;       ///< beyond max_range
   size_t skipped_below_height = 0;  ///< points of clouds taken before the height threshold
   size_t voxel_updates = 0;         ///< voxel updates applied
+};
+
+/// The share of the surface a return stands for (IntegratorConfig::
+/// normal_footprint), on its tangent plane: point + u a + v b for u, v in
+/// [lo, hi], a and b one grid step along the row and the column, lo -1/2 (hi
+/// 1/2) towards a neighbour that took part in the normal, else 0; the ray alone
+/// when a and b are zero.
+struct Footprint {
+  Eigen::Vector3f a = Eigen::Vector3f::Zero(), b = Eigen::Vector3f::Zero();
+  Eigen::Vector2f lo = Eigen::Vector2f::Zero(), hi = Eigen::Vector2f::Zero();  ///< u, v
 };
 
 class TsdfIntegrator {
@@ -156,6 +177,7 @@ class TsdfIntegrator {
     Eigen::Vector3f origin;
     Eigen::Vector3f point;
     Eigen::Vector3f normal;  ///< unit, towards the sensor; zero: projective distance
+    Footprint footprint;
     float range;
     float weight;
     size_t source;  ///< index of the point in the input
@@ -166,10 +188,13 @@ class TsdfIntegrator {
   /// Range checks of one point; false (and counts) when it is dropped.
   bool keepRange(float range, IntegrationStats* stats) const;
   void addRay(const Eigen::Vector3f& origin, const Eigen::Vector3f& point, float range,
-              size_t source, const Eigen::Vector3f& normal = Eigen::Vector3f::Zero());
+              size_t source, const Eigen::Vector3f& normal = Eigen::Vector3f::Zero(),
+              const Footprint& footprint = Footprint());
   /// The unit surface normal at point i of an organized sweep (sensor frame,
-  /// towards the sensor) from its grid neighbours; zero when none is found.
-  Eigen::Vector3f gridNormal(const common::PointCloud& sweep, size_t i, float range) const;
+  /// towards the sensor) from its grid neighbours, and its footprint (sensor
+  /// frame); zero when none is found.
+  Eigen::Vector3f gridNormal(const common::PointCloud& sweep, size_t i, float range,
+                             Footprint* footprint) const;
   void castRays(const std::vector<float>* intensity, const std::vector<common::Rgb>* colors,
                 IntegrationStats* stats);
 

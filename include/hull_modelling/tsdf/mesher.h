@@ -50,11 +50,11 @@ struct MesherConfig {
   /// Threads used by update(); 0 for one per core.
   int num_threads = 0;
 
-  /// With IntegratorConfig::forLidar(icp_against_the_map): with normal
-  /// distances (no ICP), crossings that jump by more than two voxels are not meshed.
-  static MesherConfig forLidar(bool icp_against_the_map) {
+  /// With IntegratorConfig::forLidar (normal distances): crossings that jump by
+  /// more than two voxels are not meshed.
+  static MesherConfig forLidar() {
     MesherConfig c;
-    c.max_crossing_jump_voxels = icp_against_the_map ? 0.0f : 2.0f;
+    c.max_crossing_jump_voxels = 2.0f;
     return c;
   }
 };

@@ -465,7 +465,7 @@ TEST(TsdfIcpDrift, CorrectsADriftingTrajectoryAlongTheHull) {
   // Distances along the normals (the LiDAR tools' default): the flat side does
   // not constrain the motion along itself (along the hull, up and down); the
   // drift off it is removed, and the error halves.
-  IntegratorConfig lidar_config = IntegratorConfig::forLidar(false);
+  IntegratorConfig lidar_config = IntegratorConfig::forLidar();
   lidar_config.height_threshold = -100.0f;
   const Errors normals = fly(lidar_config);
   EXPECT_GT(normals.drift_across, 0.02);

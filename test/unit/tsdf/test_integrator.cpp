@@ -921,11 +921,14 @@ TEST(TsdfIntegrator, BandBehindTheSurfaceEndsAtBehindTruncation) {
   EXPECT_NEAR(p22->distance, -0.25, 1e-5);
   EXPECT_NEAR(p22->weight, 0.4 * w, 1e-6);
 
-  std::vector<IntegratorConfig> bad(4, testConfig());
+  std::vector<IntegratorConfig> bad(7, testConfig());
   bad[0].behind_truncation_voxels = -1.0f;
   bad[1].normal_max_range_jump = 0.0f;
   bad[2].normal_min_cos_incidence = 1.0f;
   bad[3].normal_min_cos_incidence = std::numeric_limits<float>::quiet_NaN();
+  bad[4].footprint_max_voxels = -1.0f;
+  bad[5].footprint_max_voxels = std::numeric_limits<float>::quiet_NaN();
+  bad[6].normal_max_off_plane_voxels = 0.0f;
   for (const IntegratorConfig& c : bad) {
     EXPECT_THROW(TsdfIntegrator(&layer, c), std::invalid_argument);
   }
@@ -991,7 +994,9 @@ TEST(TsdfIntegrator, StartsAboveTheHeightThresholdOrAwayFromTheFirstCloud) {
     // 3.2 m away (the height does not count): started, unless the radius is off.
     const tsdf::IntegrationStats s = integrator.integrate(at(-3.2f, 0, 1), wall);
     EXPECT_EQ(integrator.integrationStarted(), radius > 0) << radius;
-    if (radius > 0) EXPECT_GT(s.voxel_updates, 0u);
+    if (radius > 0) {
+      EXPECT_GT(s.voxel_updates, 0u);
+    }
     // Above the threshold: started either way.
     integrator.integrate(at(0, 0, 1.6f), wall);
     EXPECT_TRUE(integrator.integrationStarted());

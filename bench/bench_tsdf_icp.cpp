@@ -211,6 +211,28 @@ class Sink : public sim::SurveySink {
   std::vector<double> odometry_seconds_;
 };
 
+/// RMS rotation error (deg) of `estimate`, taken to the reference's frame by
+/// `reference_T_estimate`, and of its tilt alone (the angle between z axes).
+std::pair<double, double> rotationErrors(const common::Trajectory& estimate,
+                                         const common::Trajectory& reference,
+                                         const Eigen::Isometry3d& reference_T_estimate) {
+  double all = 0.0, tilt = 0.0;
+  size_t n = 0;
+  for (const common::StampedPose& e : estimate.poses()) {
+    const std::optional<common::StampedPose> r = reference.at(e.stamp, 1e-6);
+    if (!r) continue;
+    const Eigen::Matrix3d est = reference_T_estimate.linear() * e.rotation.toRotationMatrix();
+    const Eigen::Matrix3d ref = r->rotation.toRotationMatrix();
+    const double a = Eigen::AngleAxisd(ref.transpose() * est).angle();
+    const double b = std::acos(std::clamp(est.col(2).dot(ref.col(2)), -1.0, 1.0));
+    all += a * a;
+    tilt += b * b;
+    ++n;
+  }
+  if (n == 0) return {0.0, 0.0};
+  return {std::sqrt(all / n) * 180.0 / M_PI, std::sqrt(tilt / n) * 180.0 / M_PI};
+}
+
 /// The mesh of a pipeline's map.
 common::TriangleMesh meshOf(Pipeline& p) {
   tsdf::MesherConfig c = tsdf::MesherConfig::forLidar();
@@ -262,6 +284,9 @@ bool runCase(const char* world, uint32_t seed, double duration) {
     const double mean = error.count > 0 ? error.mean : 1e9;
     const double p95 = error.count > 0 ? error.p95 : 1e9;
     bench::info(prefix + "ate_rmse_in_hull_frame", e.rmse, "m");
+    const auto [rot, tilt] = rotationErrors(p->corrected, sink.truth_hull, e.alignment);
+    bench::info(prefix + "rotation_rmse", rot, "deg");
+    bench::info(prefix + "tilt_rmse", tilt, "deg");
     bench::info(prefix + "mesh_vertices_on_structure", static_cast<double>(error.count),
                 "vertices");
     const bool ours = p->name == "odometry_icp";

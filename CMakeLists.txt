@@ -545,6 +545,28 @@ if(CATKIN_ENABLE_TESTING)
 endif()
 # --- end of module: frames
 
+
+# --- module: sonar (the returns of a ping, the inspection map)
+add_library(hull_modelling_sonar
+  src/sonar/cfar.cpp
+  src/sonar/detector.cpp
+  src/sonar/oculus.cpp
+  src/sonar/ping.cpp
+)
+target_include_directories(hull_modelling_sonar PUBLIC include)
+target_link_libraries(hull_modelling_sonar PUBLIC hull_modelling_common)
+install(TARGETS hull_modelling_sonar
+  ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+hull_modelling_add_test(test_sonar
+  SOURCES
+    test/unit/sonar/test_cfar.cpp
+    test/unit/sonar/test_ping.cpp
+    test/unit/sonar/test_detector.cpp
+  LIBS hull_modelling_sonar hull_modelling_sim)
+# --- end of module: sonar
+
 # --- the replay of a simulated MAV bag through the nodes (README, "Replaying a bag")
 if(CATKIN_ENABLE_TESTING)
   add_rostest_gtest(test_replay test/integration/replay.test test/integration/test_replay.cpp)

@@ -1,0 +1,101 @@
+#pragma once
+
+// The returns of one sonar ping: the polar image is despeckled, each beam is
+// searched from near to far with a CFAR detector for its closest reliable
+// return (above the intensity gate, beyond the minimum range), which is placed
+// on the sonar's zero-elevation plane (the hull taken as locally flat: at range
+// r the height error is at most r sin(aperture / 2)); returns far from the
+// median range of their neighbouring beams are dropped.
+
+#include <cstddef>
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <utility>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "hull_modelling/sonar/cfar.h"
+#include "hull_modelling/sonar/ping.h"
+
+namespace hull_modelling {
+namespace sonar {
+
+struct DetectorConfig {
+  DetectorConfig() { cfar.false_alarm_rate = 0.01; }
+
+  /// Median filter over this many range bins x beams (odd; 1 x 1: off).
+  int speckle_range_bins = 3;
+  int speckle_beams = 3;
+  /// The CFAR detector (smallest-of, false-alarm rate 0.01 here: a beam keeps
+  /// its closest return, so a false alarm in the water column would replace
+  /// the surface). Its training and guard windows are given in metres
+  /// below, as cells of each ping's own bin spacing (a sonar's bins range from
+  /// millimetres at short range settings to centimetres); with a length of 0
+  /// the cell counts of `cfar` are used as they are.
+  CfarConfig cfar;
+  /// m, all training cells (half on each side); 0.8 m: 40 cells of 2 cm.
+  float cfar_training_length = 0.8f;
+  /// m, all guard cells; 0.2 m: 10 cells of 2 cm.
+  float cfar_guard_length = 0.2f;
+  /// A detection also needs this intensity (8-bit scale, decodeIntensities).
+  float min_intensity = 80.0f;
+  /// m; nearer bins (the near-field ringing) are not searched.
+  float min_range = 0.3f;
+  /// Outlier window: beams in it (odd, centred on the beam; 1: off), the
+  /// largest distance from their median range, m, and the fewest returns in it
+  /// for a return to be kept (an isolated return is an outlier too).
+  int window_beams = 11;
+  float window_tolerance = 0.10f;
+  int window_min_returns = 3;
+  /// m, added along the sonar's x (up) to each point.
+  float vertical_offset = 0.0f;
+
+  /// Throws std::invalid_argument naming the first bad value.
+  void validate() const;
+};
+
+struct BeamReturn {
+  uint32_t beam = 0;
+  uint32_t bin = 0;
+  float range = 0.0f;                               ///< m
+  float intensity = 0.0f;                           ///< despeckled, 8-bit scale
+  Eigen::Vector3f point = Eigen::Vector3f::Zero();  ///< sonar frame, zero-elevation plane
+};
+
+struct DetectionStats {
+  size_t beams = 0;
+  size_t detected = 0;  ///< beams with a return before the window filter
+  size_t rejected_by_window = 0;
+};
+
+class PingDetector {
+ public:
+  /// Throws std::invalid_argument for a bad config.
+  explicit PingDetector(const DetectorConfig& config = DetectorConfig());
+
+  const DetectorConfig& config() const { return config_; }
+
+  /// The kept returns, by beam. Throws common::FormatError for a malformed ping
+  /// (validatePing). Thread-safe.
+  std::vector<BeamReturn> detect(const Ping& ping, DetectionStats* stats = nullptr) const;
+
+  /// The CFAR configuration for a ping of this range table (the windows in its cells).
+  CfarConfig cfarFor(const std::vector<float>& ranges) const;
+
+  /// The despeckled intensities of a ping (range-bin major, 8-bit scale).
+  std::vector<float> despeckle(const std::vector<float>& image, size_t ranges, size_t beams) const;
+
+ private:
+  /// The detector for a configuration's cell counts, made once.
+  std::shared_ptr<const Cfar> cfar(const CfarConfig& c) const;
+
+  DetectorConfig config_;
+  mutable std::mutex mutex_;  // guards cfars_
+  mutable std::map<std::pair<int, int>, std::shared_ptr<const Cfar>> cfars_;
+};
+
+}  // namespace sonar
+}  // namespace hull_modelling

@@ -547,14 +547,17 @@ endif()
 
 
 # --- module: sonar (the returns of a ping, the inspection map)
+find_package(octomap REQUIRED)
 add_library(hull_modelling_sonar
   src/sonar/cfar.cpp
   src/sonar/detector.cpp
+  src/sonar/inspection_map.cpp
   src/sonar/oculus.cpp
   src/sonar/ping.cpp
 )
 target_include_directories(hull_modelling_sonar PUBLIC include)
-target_link_libraries(hull_modelling_sonar PUBLIC hull_modelling_common)
+target_include_directories(hull_modelling_sonar SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
+target_link_libraries(hull_modelling_sonar PUBLIC hull_modelling_common PRIVATE ${OCTOMAP_LIBRARIES})
 install(TARGETS hull_modelling_sonar
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
@@ -564,7 +567,11 @@ hull_modelling_add_test(test_sonar
     test/unit/sonar/test_cfar.cpp
     test/unit/sonar/test_ping.cpp
     test/unit/sonar/test_detector.cpp
-  LIBS hull_modelling_sonar hull_modelling_sim)
+    test/unit/sonar/test_inspection_map.cpp
+  LIBS hull_modelling_sonar hull_modelling_sim ${OCTOMAP_LIBRARIES})
+if(TARGET test_sonar)
+  target_include_directories(test_sonar SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
+endif()
 # --- end of module: sonar
 
 # --- the replay of a simulated MAV bag through the nodes (README, "Replaying a bag")

@@ -32,6 +32,7 @@
   <depend>eigen</depend>
   <depend>embree</depend>
   <depend>apriltag</depend>
+  <depend>octomap</depend>
   <depend>cli11</depend>
   <depend>tinyxml2</depend>
   <depend>ceres-solver</depend>

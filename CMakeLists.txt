@@ -554,6 +554,7 @@ add_library(hull_modelling_sonar
   src/sonar/inspection_map.cpp
   src/sonar/oculus.cpp
   src/sonar/ping.cpp
+  src/sonar/sonar_mapper.cpp
 )
 target_include_directories(hull_modelling_sonar PUBLIC include)
 target_include_directories(hull_modelling_sonar SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
@@ -568,10 +569,13 @@ hull_modelling_add_test(test_sonar
     test/unit/sonar/test_ping.cpp
     test/unit/sonar/test_detector.cpp
     test/unit/sonar/test_inspection_map.cpp
+    test/unit/sonar/test_sonar_mapper.cpp
   LIBS hull_modelling_sonar hull_modelling_sim ${OCTOMAP_LIBRARIES})
 if(TARGET test_sonar)
   target_include_directories(test_sonar SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
 endif()
+hull_modelling_add_benchmark(sonar SOURCES bench/bench_sonar.cpp
+  LIBS hull_modelling_sonar hull_modelling_sim)
 # --- end of module: sonar
 
 # --- the replay of a simulated MAV bag through the nodes (README, "Replaying a bag")

@@ -125,6 +125,17 @@ std::vector<float> decodeIntensities(const Ping& ping) {
   const bool swap = ping.is_bigendian != hostIsBigEndian();
   withType(ping.dtype, [&](auto t) {
     using T = decltype(t);
+    if constexpr (sizeof(T) == 1) {
+      // One byte: a table of the 256 values.
+      float table[256];
+      for (int k = 0; k < 256; ++k) {
+        const T v = static_cast<T>(static_cast<uint8_t>(k));
+        table[k] = static_cast<float>(
+            std::round(std::max(0.0, static_cast<double>(v) * toEightBit<T>()) * kGrid) / kGrid);
+      }
+      for (size_t i = 0; i < n; ++i) out[i] = table[ping.data[i]];
+      return;
+    }
     const double scale = toEightBit<T>();
     const uint8_t* src = ping.data.data();
     for (size_t i = 0; i < n; ++i, src += sizeof(T)) {

@@ -4,10 +4,12 @@
 // (every pixel above a global threshold turned into a point).
 //   targets: at least 2000 pings/s for 256 beams x 700 range bins of uint8 and
 //            500 pings/s for 512 beams x 1000 bins of float32.
-// Also reported: the share of the points within 0.05 m and 0.20 m of the wall,
-// ours and the naive baseline's.
+// The rate is the median over 7 batches of 100 pings. Also reported: the share
+// of the points within 0.05 m and 0.20 m of the wall, ours and the naive
+// baseline's.
 // Usage: bench_sonar
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -86,17 +88,21 @@ bool runCase(const std::string& name, int beams, int bins, sim::SonarDtype dtype
 
   sonar::SonarMapper mapper;
   std::vector<Eigen::Vector3f> ours;
-  const int n = 400;
-  const auto t0 = std::chrono::steady_clock::now();
-  for (int i = 0; i < n; ++i) {
-    sonar::PingResult r = mapper.process(pings[i % pings.size()], pose);
-    if (i < static_cast<int>(pings.size()))
-      ours.insert(ours.end(), r.points.begin(), r.points.end());
+  for (const sonar::Ping& ping : pings) {
+    const sonar::PingResult r = mapper.process(ping, pose);
+    ours.insert(ours.end(), r.points.begin(), r.points.end());
   }
-  const double seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  // The median rate over 7 batches of 100 pings (a busy machine slows some).
+  std::vector<double> rates;
+  for (int batch = 0; batch < 7; ++batch) {
+    const auto t0 = std::chrono::steady_clock::now();
+    for (int i = 0; i < 100; ++i) mapper.process(pings[i % pings.size()], pose);
+    const auto t1 = std::chrono::steady_clock::now();
+    rates.push_back(100.0 / std::chrono::duration<double>(t1 - t0).count());
+  }
+  std::sort(rates.begin(), rates.end());
   const std::string p = "sonar." + name + ".";
-  const bool met = bench::report(p + "pings_per_second", n / seconds, "pings/s", target, true);
+  const bool met = bench::report(p + "pings_per_second", rates[3], "pings/s", target, true);
 
   // The naive baseline: every pixel above a global threshold, at its beam and range.
   std::vector<Eigen::Vector3f> naive;

@@ -187,8 +187,8 @@ float Cfar::threshold(const float* x, size_t n, size_t stride, size_t i) const {
   return fromSums(w, lead, lag);
 }
 
-size_t Cfar::firstDetection(const float* x, size_t n, size_t stride, size_t first,
-                            float min_value) const {
+size_t Cfar::firstDetection(const float* x, size_t n, size_t stride, size_t first, float min_value,
+                            const double* prefix, size_t prefix_stride) const {
   if (config_.kind == CfarKind::kOrderedStatistic) {
     std::vector<float> cells;
     for (size_t i = first; i < n; ++i) {
@@ -197,20 +197,21 @@ size_t Cfar::firstDetection(const float* x, size_t n, size_t stride, size_t firs
     }
     return n;
   }
-  // Prefix sums, extended as the search goes.
-  std::vector<double> prefix(1, 0.0);
-  prefix.reserve(n + 1);
+  std::vector<double> local;
+  if (prefix == nullptr) {
+    local.assign(n + 1, 0.0);
+    for (size_t k = 0; k < n; ++k) local[k + 1] = local[k] + x[k * stride];
+    prefix = local.data();
+    prefix_stride = 1;
+  }
+  const auto sum = [&](size_t lo, size_t hi) {
+    return prefix[hi * prefix_stride] - prefix[lo * prefix_stride];
+  };
   for (size_t i = first; i < n; ++i) {
     const float v = x[i * stride];
     if (v < min_value) continue;
     const Window w = window(n, i);
-    while (prefix.size() <= w.lag_hi) {
-      const size_t k = prefix.size() - 1;
-      prefix.push_back(prefix.back() + x[k * stride]);
-    }
-    const double lead = prefix[w.lead_hi] - prefix[w.lead_lo];
-    const double lag = prefix[w.lag_hi] - prefix[w.lag_lo];
-    if (v > fromSums(w, lead, lag)) return i;
+    if (v > fromSums(w, sum(w.lead_lo, w.lead_hi), sum(w.lag_lo, w.lag_hi))) return i;
   }
   return n;
 }

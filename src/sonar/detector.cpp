@@ -9,8 +9,11 @@ namespace sonar {
 
 namespace {
 
+// Branch-free (min and max): speckle makes the order of neighbours random.
 inline void sort2(float& a, float& b) {
-  if (b < a) std::swap(a, b);
+  const float lo = std::min(a, b), hi = std::max(a, b);
+  a = lo;
+  b = hi;
 }
 
 inline float median3(float a, float b, float c) {
@@ -20,13 +23,21 @@ inline float median3(float a, float b, float c) {
 // The 3 x 3 median: each column of three sorted, then the median of nine is the
 // median of the largest low, the median middle and the smallest high. The
 // border (a clipped window) takes the median of what it holds.
-std::vector<float> median3x3(const std::vector<float>& image, size_t nr, size_t nb) {
-  std::vector<float> out(image.size());
-  std::vector<float> lo(nb), mid(nb), hi(nb);  // one row of sorted columns
+void median3x3(const std::vector<float>& image, size_t nr, size_t nb,
+               std::vector<float>* out_vector, DetectorScratch* s) {
+  std::vector<float>& out = *out_vector;
+  out.resize(image.size());
+  s->lo.resize(nb);
+  s->mid.resize(nb);
+  s->hi.resize(nb);
+  // One row of sorted columns; no pointer here aliases another.
+  float* __restrict lo = s->lo.data();
+  float* __restrict mid = s->mid.data();
+  float* __restrict hi = s->hi.data();
   for (size_t r = 1; r + 1 < nr; ++r) {
-    const float* a = &image[(r - 1) * nb];
-    const float* b = &image[r * nb];
-    const float* c = &image[(r + 1) * nb];
+    const float* __restrict a = &image[(r - 1) * nb];
+    const float* __restrict b = &image[r * nb];
+    const float* __restrict c = &image[(r + 1) * nb];
     for (size_t k = 0; k < nb; ++k) {
       float x = a[k], y = b[k], z = c[k];
       sort2(x, y);
@@ -36,7 +47,7 @@ std::vector<float> median3x3(const std::vector<float>& image, size_t nr, size_t 
       mid[k] = y;
       hi[k] = z;
     }
-    float* o = &out[r * nb];
+    float* __restrict o = &out[r * nb];
     for (size_t k = 1; k + 1 < nb; ++k) {
       const float l = std::max({lo[k - 1], lo[k], lo[k + 1]});
       const float m = median3(mid[k - 1], mid[k], mid[k + 1]);
@@ -64,7 +75,6 @@ std::vector<float> median3x3(const std::vector<float>& image, size_t nr, size_t 
     clipped(r, 0);
     clipped(r, nb - 1);
   }
-  return out;
 }
 
 }  // namespace
@@ -124,11 +134,26 @@ std::shared_ptr<const Cfar> PingDetector::cfar(const CfarConfig& c) const {
 
 std::vector<float> PingDetector::despeckle(const std::vector<float>& image, size_t ranges,
                                            size_t beams) const {
+  std::vector<float> out;
+  DetectorScratch scratch;
+  despeckleInto(image, ranges, beams, &out, &scratch);
+  return out;
+}
+
+void PingDetector::despeckleInto(const std::vector<float>& image, size_t ranges, size_t beams,
+                                 std::vector<float>* out_vector, DetectorScratch* scratch) const {
   const int hr = config_.speckle_range_bins / 2, hb = config_.speckle_beams / 2;
-  if (hr == 0 && hb == 0) return image;
-  if (hr == 1 && hb == 1 && ranges >= 3 && beams >= 3) return median3x3(image, ranges, beams);
+  if (hr == 0 && hb == 0) {
+    *out_vector = image;
+    return;
+  }
+  if (hr == 1 && hb == 1 && ranges >= 3 && beams >= 3) {
+    median3x3(image, ranges, beams, out_vector, scratch);
+    return;
+  }
   const long long nr = static_cast<long long>(ranges), nb = static_cast<long long>(beams);
-  std::vector<float> out(image.size());
+  std::vector<float>& out = *out_vector;
+  out.resize(image.size());
   std::vector<float> window;
   window.reserve((2 * hr + 1) * (2 * hb + 1));
   for (long long r = 0; r < nr; ++r) {
@@ -146,18 +171,35 @@ std::vector<float> PingDetector::despeckle(const std::vector<float>& image, size
       out[static_cast<size_t>(r * nb + b)] = window[mid];
     }
   }
-  return out;
 }
 
-std::vector<BeamReturn> PingDetector::detect(const Ping& ping, DetectionStats* stats) const {
-  const std::vector<float> raw = decodeIntensities(ping);  // validates
+std::vector<BeamReturn> PingDetector::detect(const Ping& ping, DetectionStats* stats,
+                                             DetectorScratch* scratch) const {
+  DetectorScratch local;
+  DetectorScratch& s = scratch != nullptr ? *scratch : local;
+  decodeIntensities(ping, &s.raw);  // validates
   const size_t nr = ping.ranges.size(), nb = ping.beam_count;
-  const std::vector<float> image = despeckle(raw, nr, nb);
+  despeckleInto(s.raw, nr, nb, &s.image, &s);
+  const std::vector<float>& image = s.image;
   const size_t first = static_cast<size_t>(
       std::lower_bound(ping.ranges.begin(), ping.ranges.end(), config_.min_range) -
       ping.ranges.begin());
 
   const std::shared_ptr<const Cfar> cfar = this->cfar(cfarFor(ping.ranges));
+  // Running sums along range of every beam, row by row: prefix[r * nb + b] is
+  // the sum of bins [0, r) of beam b.
+  const bool sums = cfar->config().kind != CfarKind::kOrderedStatistic;
+  if (sums) {
+    s.prefix.resize((nr + 1) * nb);
+    double* __restrict p = s.prefix.data();
+    std::fill(p, p + nb, 0.0);
+    for (size_t r = 0; r < nr; ++r) {
+      const float* __restrict row = &image[r * nb];
+      const double* __restrict above = p + r * nb;
+      double* __restrict next = p + (r + 1) * nb;
+      for (size_t b = 0; b < nb; ++b) next[b] = above[b] + row[b];
+    }
+  }
 
   // Each beam's closest reliable return.
   std::vector<BeamReturn> found;
@@ -166,7 +208,8 @@ std::vector<BeamReturn> PingDetector::detect(const Ping& ping, DetectionStats* s
     const Eigen::Vector2f horizontal(d.y(), d.z());  // the zero-elevation plane: x = 0
     if (!(horizontal.norm() > 1e-6f)) continue;      // a beam straight up or down
     const float* column = image.data() + b;
-    const size_t r = cfar->firstDetection(column, nr, nb, first, config_.min_intensity);
+    const size_t r = cfar->firstDetection(column, nr, nb, first, config_.min_intensity,
+                                          sums ? s.prefix.data() + b : nullptr, nb);
     if (r >= nr) continue;
     BeamReturn ret;
     ret.beam = static_cast<uint32_t>(b);

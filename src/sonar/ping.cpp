@@ -118,10 +118,25 @@ void validatePing(const Ping& ping) {
   }
 }
 
+// x on the grid of 1/kGrid (0 when not finite).
+inline float onGrid(double x) {
+  if (!(std::abs(x) < 1e15)) return 0.0f;
+  const double y = x * kGrid;
+  return static_cast<float>(static_cast<double>(static_cast<int64_t>(y + (y >= 0.0 ? 0.5 : -0.5))) /
+                            kGrid);
+}
+
 std::vector<float> decodeIntensities(const Ping& ping) {
+  std::vector<float> out;
+  decodeIntensities(ping, &out);
+  return out;
+}
+
+void decodeIntensities(const Ping& ping, std::vector<float>* out_vector) {
   validatePing(ping);
   const size_t n = ping.ranges.size() * ping.beam_count;
-  std::vector<float> out(n);
+  out_vector->resize(n);
+  float* out = out_vector->data();
   const bool swap = ping.is_bigendian != hostIsBigEndian();
   withType(ping.dtype, [&](auto t) {
     using T = decltype(t);
@@ -130,14 +145,24 @@ std::vector<float> decodeIntensities(const Ping& ping) {
       float table[256];
       for (int k = 0; k < 256; ++k) {
         const T v = static_cast<T>(static_cast<uint8_t>(k));
-        table[k] = static_cast<float>(
-            std::round(std::max(0.0, static_cast<double>(v) * toEightBit<T>()) * kGrid) / kGrid);
+        table[k] = onGrid(std::max(0.0, static_cast<double>(v) * toEightBit<T>()));
       }
       for (size_t i = 0; i < n; ++i) out[i] = table[ping.data[i]];
       return;
     }
     const double scale = toEightBit<T>();
     const uint8_t* src = ping.data.data();
+    if constexpr (std::is_floating_point_v<T>) {
+      if (!swap) {
+        // The host's own floats: no byte shuffling.
+        for (size_t i = 0; i < n; ++i, src += sizeof(T)) {
+          T v;
+          std::memcpy(&v, src, sizeof(T));
+          out[i] = onGrid(static_cast<double>(v) * scale);
+        }
+        return;
+      }
+    }
     for (size_t i = 0; i < n; ++i, src += sizeof(T)) {
       uint8_t bytes[sizeof(T)];
       std::memcpy(bytes, src, sizeof(T));
@@ -148,11 +173,9 @@ std::vector<float> decodeIntensities(const Ping& ping) {
       if constexpr (std::is_signed_v<T> && !std::is_floating_point_v<T>) x = std::max(x, 0.0);
       // On a grid of 1/1024 of an 8-bit step, so that one image sent in any type
       // fine enough for it decodes to the same values (thresholds see no ties).
-      x = std::round(x * kGrid) / kGrid;
-      out[i] = std::isfinite(x) ? static_cast<float>(x) : 0.0f;
+      out[i] = onGrid(x);
     }
   });
-  return out;
 }
 
 std::vector<uint8_t> encodeIntensities(const std::vector<float>& intensities, uint32_t dtype,

@@ -27,7 +27,7 @@ PingResult SonarMapper::process(const Ping& ping, const Eigen::Isometry3d& world
   std::vector<BeamReturn> returns;
   try {
     if (!world_T_sonar.matrix().allFinite()) throw common::FormatError("the pose is not finite");
-    returns = detector_.detect(ping, &result.detection);
+    returns = detector_.detect(ping, &result.detection, &scratch_);
   } catch (const common::FormatError& e) {
     skip(SkipReason::kMalformed);
     result.error = e.what();

@@ -66,9 +66,11 @@ class Cfar {
   float threshold(const float* x, size_t n, size_t stride, size_t i) const;
 
   /// The first sample from `first` on that exceeds both its threshold and
-  /// `min_value`, or n when none does; reads only as far as it needs to.
-  size_t firstDetection(const float* x, size_t n, size_t stride, size_t first,
-                        float min_value) const;
+  /// `min_value`, or n when none does. `prefix`, when given (not for OS), holds
+  /// the running sums of the series: prefix[k * prefix_stride] = x[0] + ... +
+  /// x[k - 1] for k in [0, n] (one table serves every beam of an image).
+  size_t firstDetection(const float* x, size_t n, size_t stride, size_t first, float min_value,
+                        const double* prefix = nullptr, size_t prefix_stride = 1) const;
 
   /// Whether each sample exceeds its threshold (hits[i] = 1), for samples from
   /// `first` on; samples before `first` are 0.

@@ -71,6 +71,12 @@ struct DetectionStats {
   size_t rejected_by_window = 0;
 };
 
+/// Buffers a caller keeps from ping to ping so that detect() allocates nothing.
+struct DetectorScratch {
+  std::vector<float> raw, image, lo, mid, hi;
+  std::vector<double> prefix;  ///< running sums along range, (ranges + 1) x beams
+};
+
 class PingDetector {
  public:
   /// Throws std::invalid_argument for a bad config.
@@ -80,7 +86,8 @@ class PingDetector {
 
   /// The kept returns, by beam. Throws common::FormatError for a malformed ping
   /// (validatePing). Thread-safe.
-  std::vector<BeamReturn> detect(const Ping& ping, DetectionStats* stats = nullptr) const;
+  std::vector<BeamReturn> detect(const Ping& ping, DetectionStats* stats = nullptr,
+                                 DetectorScratch* scratch = nullptr) const;
 
   /// The CFAR configuration for a ping of this range table (the windows in its cells).
   CfarConfig cfarFor(const std::vector<float>& ranges) const;
@@ -89,6 +96,8 @@ class PingDetector {
   std::vector<float> despeckle(const std::vector<float>& image, size_t ranges, size_t beams) const;
 
  private:
+  void despeckleInto(const std::vector<float>& image, size_t ranges, size_t beams,
+                     std::vector<float>* out, DetectorScratch* scratch) const;
   /// The detector for a configuration's cell counts, made once.
   std::shared_ptr<const Cfar> cfar(const CfarConfig& c) const;
 

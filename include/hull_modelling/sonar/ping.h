@@ -62,6 +62,8 @@ void validatePing(const Ping& ping);
 /// clamped; NaN samples become 0. Values are rounded to 1/1024 of an 8-bit
 /// step. Validates the ping first (validatePing).
 std::vector<float> decodeIntensities(const Ping& ping);
+/// The same into `out` (resized; its memory reused from ping to ping).
+void decodeIntensities(const Ping& ping, std::vector<float>* out);
 
 /// The samples of `intensities` (8-bit scale, range-bin major) written in `dtype`
 /// and byte order: the inverse of decodeIntensities up to the type's resolution.

@@ -66,6 +66,7 @@ class SonarMapper {
 
  private:
   PingDetector detector_;
+  DetectorScratch scratch_;
   InspectionMap map_;
   size_t used_ = 0, returns_ = 0;
   std::array<size_t, kSkipReasons> skipped_{};

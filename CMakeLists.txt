@@ -168,10 +168,11 @@ add_library(hull_modelling_ros
   src/ros/image_conversions.cpp
   src/ros/mesh_conversions.cpp
   src/ros/point_cloud_conversions.cpp
+  src/ros/sonar_conversions.cpp
 )
 target_include_directories(hull_modelling_ros PUBLIC include)
 target_link_libraries(hull_modelling_ros PUBLIC hull_modelling_common hull_modelling_tsdf
-  hull_modelling_frames)
+  hull_modelling_frames hull_modelling_sonar)
 hull_modelling_use_ros(hull_modelling_ros PUBLIC)
 
 hull_modelling_add_test(test_ros_conversions ROS
@@ -179,6 +180,7 @@ hull_modelling_add_test(test_ros_conversions ROS
     test/unit/ros/test_image_conversions.cpp
     test/unit/ros/test_mesh_conversions.cpp
     test/unit/ros/test_point_cloud_conversions.cpp
+    test/unit/ros/test_sonar_conversions.cpp
   LIBS hull_modelling_ros)
 
 install(TARGETS hull_modelling_common hull_modelling_ros

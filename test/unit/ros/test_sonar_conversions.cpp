@@ -37,3 +37,11 @@ TEST(SonarConversions, EveryFieldOfAProjectedSonarImage) {
   msg.image.data.pop_back();
   EXPECT_THROW(sonar::validatePing(conversions::pingFromMsg(msg)), common::FormatError);
 }
+
+TEST(SonarConversions, TheMirrorHasMarineAcousticMsgsChecksum) {
+  // marine_acoustic_msgs/ProjectedSonarImage's md5sum, as its generated code
+  // publishes it: rosbag and topics match types by it, so a driver's bags read
+  // as hull_modelling/ProjectedSonarImage.
+  EXPECT_STREQ(ros::message_traits::MD5Sum<hull_modelling::ProjectedSonarImage>::value(),
+               "c72fc8e29ab227a547720a36666022fd");
+}

@@ -273,12 +273,13 @@ hull_modelling_add_executable(lidar_odometry
   SOURCES src/nodes/lidar_odometry_node.cpp
   LIBS hull_modelling_odometry hull_modelling_ros)
 hull_modelling_add_executable(offline_model
-  SOURCES src/tools/offline_model.cpp
+  SOURCES src/tools/offline_model.cpp src/tools/offline_sonar.cpp
   LIBS hull_modelling_odometry hull_modelling_tsdf hull_modelling_mesh hull_modelling_ros
-    hull_modelling_frames CLI11::CLI11)
+    hull_modelling_frames hull_modelling_sonar CLI11::CLI11)
 hull_modelling_add_test(test_offline_model ROS
   SOURCES test/integration/test_offline_model.cpp
-  LIBS hull_modelling_sim_ros hull_modelling_tsdf hull_modelling_frames opencv_core opencv_calib3d)
+  LIBS hull_modelling_sim_ros hull_modelling_tsdf hull_modelling_frames hull_modelling_mesh
+    opencv_core opencv_calib3d)
 if(TARGET test_offline_model)
   target_compile_definitions(test_offline_model PRIVATE
     OFFLINE_MODEL_EXE="$<TARGET_FILE:offline_model>")

@@ -38,6 +38,7 @@
 #include "hull_modelling/tsdf/integrator.h"
 #include "hull_modelling/tsdf/io.h"
 #include "hull_modelling/tsdf/mesher.h"
+#include "offline_sonar.h"
 #include "refine_options.h"
 
 namespace hm = hull_modelling;
@@ -552,6 +553,14 @@ int main(int argc, char** argv) {
   app.add_option("--robot", options.robot, "frame prefix: <robot>/base_link");
   app.add_option("--base-frame", options.base_frame, "pose frame (default <robot>/base_link)");
   app.add_flag("--quiet", options.quiet, "no progress output");
+  std::string pipeline = "lidar";
+  app.add_option("--pipeline", pipeline,
+                 "lidar: the model from the MAV's LiDAR (the options above and below); sonar: "
+                 "the inspection map from an AUV's sonar (OUT/inspection_map.bt, "
+                 "OUT/sonar_cloud.ply, OUT/sonar_summary.json; the sonar options)")
+      ->check(CLI::IsMember({"lidar", "sonar"}));
+  hm::tools::SonarOfflineOptions sonar;
+  hm::tools::addSonarOptions(app, &sonar);
   app.add_option("--poses", options.poses,
                  "TUM file of base_link poses (ground truth or another system's) to fuse the "
                  "sweeps along, instead of the odometry");
@@ -639,6 +648,19 @@ int main(int argc, char** argv) {
     return 2;
   }
   try {
+    if (pipeline == "sonar") {
+      sonar.bag = options.bag;
+      sonar.out = options.out;
+      sonar.poses = options.poses;
+      sonar.quiet = options.quiet;
+      // The poses' frame: given, or <robot>/base_link for a given robot, else
+      // from the sonar's frame (runSonar).
+      sonar.base_frame = options.base_frame;
+      if (sonar.base_frame.empty() && app.get_option("--robot")->count() > 0) {
+        sonar.base_frame = options.robot + "/base_link";
+      }
+      return hm::tools::runSonar(sonar);
+    }
     return run(options);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "offline_model: %s\n", e.what());

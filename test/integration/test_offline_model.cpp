@@ -16,6 +16,7 @@
 
 #include "hull_modelling/common/ply_io.h"
 #include "hull_modelling/common/trajectory.h"
+#include "hull_modelling/mesh/closest_point.h"
 #include "hull_modelling/ros/survey_writer.h"
 #include "hull_modelling/sim/world.h"
 #include "hull_modelling/tsdf/io.h"
@@ -368,4 +369,57 @@ TEST(OfflineModelTsdf, FusesAlongGivenPosesIntoAMapWhoseSurfaceIsTheQuay) {
   corrected_error /= n;
   EXPECT_GT(drift_error, 0.08);
   EXPECT_LT(corrected_error, 0.5 * drift_error) << with_icp.output;
+}
+
+TEST(OfflineModelSonar, BuildsTheInspectionMapOfAnAuvBagOnTheTrueHull) {
+  TempDir dir;
+  sim::SurveyConfig c;
+  c.world = "hull";
+  c.scenario = "auv";
+  c.duration = 6.0;
+  c.auv_camera_rate = 0.0;
+  conversions::SurveyWriteOptions o;
+  o.cloud_spacing = 2.0;
+  o.quiet = true;
+  const std::string bag = conversions::writeSurvey(c, dir.path(), o).bag_path;
+  // Along the true poses: the map in `hull`, against the true hull.
+  TempDir out;
+  const ToolRun r = run("--pipeline sonar --bag " + bag + " --out " + out.path() + " --poses " +
+                        dir.file("ground_truth/auv.tum") + " --quiet");
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("pings used, 0 skipped"), std::string::npos) << r.output;
+  const common::TriangleMesh cloud = common::readPly(out.file("sonar_cloud.ply"));
+  ASSERT_GT(cloud.vertices.size(), 500u);
+  const mesh::ClosestPointQuery truth(common::readPly(dir.file("ground_truth/mesh.ply")));
+  size_t within_5cm = 0, within_20cm = 0;
+  for (const Eigen::Vector3f& p : cloud.vertices.points) {
+    const mesh::ClosestPoint q = truth.closest(p.cast<double>(), 1.0);
+    within_5cm += q.found() && q.distance <= 0.05;
+    within_20cm += q.found() && q.distance <= 0.20;
+  }
+  const double n = static_cast<double>(cloud.vertices.size());
+  EXPECT_GE(within_20cm / n, 0.95);
+  EXPECT_GE(within_5cm / n, 0.85);
+  EXPECT_TRUE(test::fileExists(out.file("inspection_map.bt")));
+  const std::string summary = test::readText(out.file("sonar_summary.json"));
+  EXPECT_NE(summary.find("\"topic\": \"/auv/sonar/image\""), std::string::npos) << summary;
+  EXPECT_NE(summary.find("\"coverage_m2\""), std::string::npos) << summary;
+
+  // Along the bag's own tf: the map in the root of the sonar's tree.
+  TempDir odom;
+  const ToolRun t = run("--pipeline sonar --bag " + bag + " --out " + odom.path() + " --quiet");
+  ASSERT_EQ(t.status, 0) << t.output;
+  EXPECT_NE(t.output.find("in auv/odom"), std::string::npos) << t.output;
+}
+
+TEST_F(OfflineModel, SonarPipelineOnABagWithoutSonarSaysSo) {
+  TempDir out;
+  const ToolRun r = run("--pipeline sonar --bag " + bag_ + " --out " + out.path() + " --quiet");
+  EXPECT_NE(r.status, 0);
+  EXPECT_NE(r.output.find("the bag holds no ProjectedSonarImage topic"), std::string::npos)
+      << r.output;
+  EXPECT_EQ(lineCount(r.output), 1u) << r.output;
+  const ToolRun bad =
+      run("--pipeline sonar --bag " + bag_ + " --out " + out.path() + " --cfar xyz --quiet");
+  EXPECT_NE(bad.status, 0);
 }

@@ -578,7 +578,7 @@ if(TARGET test_sonar)
   target_include_directories(test_sonar SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
 endif()
 hull_modelling_add_benchmark(sonar SOURCES bench/bench_sonar.cpp
-  LIBS hull_modelling_sonar hull_modelling_sim)
+  LIBS hull_modelling_sonar hull_modelling_sim hull_modelling_mesh)
 # --- end of module: sonar
 
 # --- the replay of a simulated MAV bag through the nodes (README, "Replaying a bag")

@@ -7,18 +7,34 @@
 // The rate is the median over 7 batches of 100 pings. Also reported: the share
 // of the points within 0.05 m and 0.20 m of the wall, ours and the naive
 // baseline's.
-// Usage: bench_sonar
+// Accuracy on simulated 60 s AUV surveys (the hull, seeds 1 and 2; the tank world
+// has no water), along the true poses in `hull`:
+//   targets: of our returns, 90 % within 0.05 m of the true surface where it is
+//            square to the sonar's zero-elevation plane (its normal within 6
+//            degrees of that plane) and 95 % within 0.20 m overall; of the
+//            occupied voxels, 95 % within one voxel of the true surface
+//            (precision); of the true surface in the swath (the zero-elevation
+//            ray of every beam, on a 5 cm grid), 90 % within one voxel of an
+//            occupied voxel centre (completeness). The naive baseline's rows
+//            beside ours.
+// Usage: bench_sonar [SECONDS]  (survey length, default 60)
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <string>
+#include <unordered_set>
 #include <vector>
 
+#include "hull_modelling/common/trajectory.h"
+
 #include "bench_support.h"
+#include "hull_modelling/mesh/closest_point.h"
 #include "hull_modelling/sim/ray_caster.h"
 #include "hull_modelling/sim/sonar.h"
+#include "hull_modelling/sim/survey.h"
 #include "hull_modelling/sonar/sonar_mapper.h"
 
 using namespace hull_modelling;
@@ -128,10 +144,162 @@ bool runCase(const std::string& name, int beams, int bins, sim::SonarDtype dtype
   return met;
 }
 
+// The AUV's pings and true poses.
+class AuvRecorder : public sim::SurveySink {
+ public:
+  void lidarSweep(const std::string&, const common::PointCloud&) override {}
+  void odometry(const std::string&, double, const Eigen::Isometry3d&) override {}
+  void groundTruth(const std::string&, double stamp,
+                   const Eigen::Isometry3d& hull_T_base) override {
+    truth.push_back(common::StampedPose::fromTransform(stamp, hull_T_base));
+  }
+  void sonarPing(const std::string&, double stamp, const sim::SonarPing& ping) override {
+    pings.emplace_back(stamp, ping);
+  }
+  std::vector<std::pair<double, sim::SonarPing>> pings;
+  common::Trajectory truth;
+};
+
+// A voxel's integer coordinates as one key.
+uint64_t voxelKey(const Eigen::Vector3f& p, double res) {
+  const auto k = [&](float v) {
+    return static_cast<uint64_t>(static_cast<int64_t>(std::floor(v / res)) + (1 << 20)) & 0x1fffff;
+  };
+  return k(p.x()) | k(p.y()) << 21 | k(p.z()) << 42;
+}
+
+struct MapScores {
+  double precision = 0.0, completeness = 0.0;
+};
+
+// Voxel precision against the truth, completeness against the swath points.
+MapScores scoreMap(const sonar::InspectionMap& map, const mesh::ClosestPointQuery& truth,
+                   const std::vector<Eigen::Vector3f>& swath) {
+  const double res = map.config().resolution;
+  const std::vector<sonar::OccupiedVoxel> voxels = map.occupiedVoxels();
+  std::unordered_set<uint64_t> occupied;
+  size_t near = 0;
+  for (const sonar::OccupiedVoxel& v : voxels) {
+    occupied.insert(voxelKey(v.centre, res));
+    near += truth.closest(v.centre.cast<double>(), res).found();
+  }
+  size_t covered = 0;
+  for (const Eigen::Vector3f& p : swath) {
+    bool found = false;
+    for (int dx = -1; dx <= 1 && !found; ++dx) {
+      for (int dy = -1; dy <= 1 && !found; ++dy) {
+        for (int dz = -1; dz <= 1 && !found; ++dz) {
+          const Eigen::Vector3f c =
+              ((p / res).array().floor() + Eigen::Array3f(dx, dy, dz) + 0.5f).matrix() * res;
+          found = occupied.count(voxelKey(c, res)) && (c - p).norm() <= res;
+        }
+      }
+    }
+    covered += found;
+  }
+  MapScores s;
+  s.precision = voxels.empty() ? 0.0 : double(near) / voxels.size();
+  s.completeness = swath.empty() ? 0.0 : double(covered) / swath.size();
+  return s;
+}
+
+bool runSurvey(const char* world, uint32_t seed, double duration) {
+  char name[64];
+  std::snprintf(name, sizeof name, "sonar.%s_seed%u.", world, seed);
+  sim::SurveyConfig config;
+  config.world = world;
+  config.scenario = "auv";
+  config.duration = duration;
+  config.seed = seed;
+  config.auv_camera_rate = 0.0;
+  sim::SurveySimulator simulator(config);
+  AuvRecorder rec;
+  simulator.run(rec);
+  const mesh::ClosestPointQuery truth(simulator.world().structure.mesh);
+  const std::string p = name;
+  std::printf("%s seed %u: %zu pings over %.0f s\n", world, seed, rec.pings.size(), duration);
+
+  sonar::SonarMapper ours;
+  sonar::InspectionMap naive_map;
+  size_t n = 0, near = 0, square = 0, square_near = 0, naive_n = 0, naive_near = 0;
+  std::vector<Eigen::Vector3f> swath;
+  std::unordered_set<uint64_t> swath_cells;
+  for (const auto& [stamp, sim_ping] : rec.pings) {
+    const std::optional<common::StampedPose> base = rec.truth.at(stamp, 0.05);
+    if (!base) continue;
+    const Eigen::Isometry3d hull_T_sonar = base->transform() * config.auv_T_sonar;
+    const sonar::Ping ping = fromSim(sim_ping);
+    const sonar::PingResult r = ours.process(ping, hull_T_sonar);
+    const Eigen::Vector3d up = hull_T_sonar.linear().col(0);  // the sonar's x
+    for (const Eigen::Vector3f& q : r.points) {
+      const mesh::ClosestPoint c = truth.closest(q.cast<double>(), 1.0);
+      ++n;
+      near += c.found() && c.distance <= 0.20;
+      if (!c.found()) continue;
+      const common::TriangleMesh& m = simulator.world().structure.mesh;
+      const Eigen::Vector3i& t = m.triangles[c.triangle];
+      const Eigen::Vector3d a = m.vertices.points[t[0]].cast<double>();
+      const Eigen::Vector3d normal = (m.vertices.points[t[1]].cast<double>() - a)
+                                         .cross(m.vertices.points[t[2]].cast<double>() - a)
+                                         .normalized();
+      if (std::abs(normal.dot(up)) <= std::sin(6.0 * M_PI / 180.0)) {
+        ++square;
+        square_near += c.distance <= 0.05;
+      }
+    }
+    // The swath: each beam's true zero-elevation hit, on a 5 cm grid.
+    for (const Eigen::Vector3f& t : sim_ping.true_point) {
+      if (!t.allFinite()) continue;
+      const Eigen::Vector3f w = (hull_T_sonar.cast<float>() * t);
+      const Eigen::Vector3f cell = (w / 0.05f).array().floor().matrix();
+      if (swath_cells.insert(voxelKey(cell * 0.05f, 0.05)).second) swath.push_back(w);
+    }
+    // The naive baseline: every pixel above the global threshold.
+    const std::vector<float> v = sonar::decodeIntensities(ping);
+    std::vector<Eigen::Vector3f> pts;
+    for (size_t b = 0; b < ping.beam_count; ++b) {
+      for (size_t k = 0; k < ping.ranges.size(); ++k) {
+        if (ping.ranges[k] < 0.3f || v[k * ping.beam_count + b] <= 80.0f) continue;
+        pts.push_back((hull_T_sonar * (ping.beam_directions[b] * ping.ranges[k]).cast<double>())
+                          .cast<float>());
+      }
+    }
+    for (const Eigen::Vector3f& q : pts) {
+      const mesh::ClosestPoint c = truth.closest(q.cast<double>(), 0.20);
+      ++naive_n;
+      naive_near += c.found();
+    }
+    naive_map.add(pts);
+  }
+  bool met = true;
+  met = bench::report(p + "returns_within_0.05m_where_square",
+                      square ? double(square_near) / square : 0.0, "fraction", 0.90, true) &&
+        met;
+  met = bench::report(p + "returns_within_0.20m", n ? double(near) / n : 0.0, "fraction", 0.95,
+                      true) &&
+        met;
+  bench::info(p + "returns_where_square", static_cast<double>(square), "points");
+  const MapScores s = scoreMap(ours.map(), truth, swath);
+  met = bench::report(p + "voxel_precision", s.precision, "fraction", 0.95, true) && met;
+  met = bench::report(p + "voxel_completeness", s.completeness, "fraction", 0.90, true) && met;
+  bench::info(p + "occupied_voxels", static_cast<double>(ours.map().occupiedCount()), "voxels");
+  bench::info(p + "coverage_m2", ours.map().coverageArea(), "m2");
+  const MapScores b = scoreMap(naive_map, truth, swath);
+  bench::info(p + "naive.points_within_0.20m", naive_n ? double(naive_near) / naive_n : 0.0,
+              "fraction");
+  bench::info(p + "naive.voxel_precision", b.precision, "fraction");
+  bench::info(p + "naive.voxel_completeness", b.completeness, "fraction");
+  return met;
+}
+
 }  // namespace
 
-int main() {
+int main(int argc, char** argv) {
+  const double duration = argc > 1 ? std::atof(argv[1]) : 60.0;
   bool met = runCase("uint8_256x700", 256, 700, sim::SonarDtype::kUint8, 2000.0);
   met = runCase("float32_512x1000", 512, 1000, sim::SonarDtype::kFloat32, 500.0) && met;
+  // The tank world has no water for the AUV: two seeds of the hull.
+  met = runSurvey("hull", 1, duration) && met;
+  met = runSurvey("hull", 2, duration) && met;
   return met ? 0 : 1;
 }

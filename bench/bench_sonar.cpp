@@ -34,6 +34,7 @@
 #include "hull_modelling/mesh/closest_point.h"
 #include "hull_modelling/sim/ray_caster.h"
 #include "hull_modelling/sim/sonar.h"
+#include "hull_modelling/sim/sonar_ping.h"
 #include "hull_modelling/sim/survey.h"
 #include "hull_modelling/sonar/sonar_mapper.h"
 
@@ -66,17 +67,6 @@ Eigen::Isometry3d sonarPose(double tilt) {
   return t;
 }
 
-sonar::Ping fromSim(const sim::SonarPing& s) {
-  sonar::Ping p;
-  p.beam_directions = s.beam_directions;
-  p.ranges = s.ranges;
-  p.beam_count = s.beam_count;
-  p.dtype = static_cast<uint32_t>(s.dtype);
-  p.is_bigendian = s.is_bigendian;
-  p.data = s.data;
-  return p;
-}
-
 // Shares of points within 0.05 and 0.20 m of the wall x = d.
 std::pair<double, double> precision(const std::vector<Eigen::Vector3f>& points, double d) {
   size_t a = 0, b = 0;
@@ -100,7 +90,7 @@ bool runCase(const std::string& name, int beams, int bins, sim::SonarDtype dtype
   const sim::SonarSimulator simulator(caster, c);
   const Eigen::Isometry3d pose = sonarPose(5.0 * M_PI / 180.0);
   std::vector<sonar::Ping> pings;
-  for (uint32_t k = 0; k < 8; ++k) pings.push_back(fromSim(simulator.ping(pose, 1 + k)));
+  for (uint32_t k = 0; k < 8; ++k) pings.push_back(sim::toSonarPing(simulator.ping(pose, 1 + k)));
 
   sonar::SonarMapper mapper;
   std::vector<Eigen::Vector3f> ours;
@@ -228,7 +218,7 @@ bool runSurvey(const char* world, uint32_t seed, double duration) {
     const std::optional<common::StampedPose> base = rec.truth.at(stamp, 0.05);
     if (!base) continue;
     const Eigen::Isometry3d hull_T_sonar = base->transform() * config.auv_T_sonar;
-    const sonar::Ping ping = fromSim(sim_ping);
+    const sonar::Ping ping = sim::toSonarPing(sim_ping);
     const sonar::PingResult r = ours.process(ping, hull_T_sonar);
     const Eigen::Vector3d up = hull_T_sonar.linear().col(0);  // the sonar's x
     for (const Eigen::Vector3f& q : r.points) {

@@ -14,6 +14,7 @@
 #include "hull_modelling/common/error.h"
 #include "hull_modelling/sim/ray_caster.h"
 #include "hull_modelling/sim/sonar.h"
+#include "hull_modelling/sim/sonar_ping.h"
 #include "hull_modelling/sonar/detector.h"
 #include "hull_modelling/sonar/oculus.h"
 #include "sim_worlds.h"
@@ -22,18 +23,6 @@
 using namespace hull_modelling;
 
 namespace {
-
-// The simulator's ping as the sonar module reads it.
-sonar::Ping fromSim(const sim::SonarPing& s) {
-  sonar::Ping p;
-  p.beam_directions = s.beam_directions;
-  p.ranges = s.ranges;
-  p.beam_count = s.beam_count;
-  p.dtype = static_cast<uint32_t>(s.dtype);
-  p.is_bigendian = s.is_bigendian;
-  p.data = s.data;
-  return p;
-}
 
 // A ping of a wall at distance d square to the sonar's zero-elevation plane
 // (the sonar looks along +x of the world, its up axis +z).
@@ -50,7 +39,7 @@ TEST(SonarDetector, AWallAtOneMetreLiesWithinTheZeroElevationBound) {
   const sim::SonarPing s = wallPing(1.0, 11);
   const sonar::PingDetector detector;
   sonar::DetectionStats stats;
-  const std::vector<sonar::BeamReturn> returns = detector.detect(fromSim(s), &stats);
+  const std::vector<sonar::BeamReturn> returns = detector.detect(sim::toSonarPing(s), &stats);
   EXPECT_EQ(stats.beams, s.beam_count);
   // The zero-elevation bound at the wall's range r: r sin(aperture / 2).
   const double half_aperture = 0.5 * sim::SonarConfig().vertical_aperture;
@@ -90,16 +79,17 @@ TEST(SonarDetector, OutliersInSingleBeamsAreRemovedByTheWindow) {
     return out;
   };
   // Without the window the spikes are the beams' closest returns.
-  EXPECT_EQ(spikes(sonar::PingDetector(open).detect(fromSim(s))), spiked);
+  EXPECT_EQ(spikes(sonar::PingDetector(open).detect(sim::toSonarPing(s))), spiked);
   sonar::DetectionStats stats;
-  const std::vector<sonar::BeamReturn> kept = sonar::PingDetector(with).detect(fromSim(s), &stats);
+  const std::vector<sonar::BeamReturn> kept =
+      sonar::PingDetector(with).detect(sim::toSonarPing(s), &stats);
   EXPECT_TRUE(spikes(kept).empty());
   EXPECT_GE(stats.rejected_by_window, spiked.size());
   EXPECT_GE(kept.size(), 0.9 * s.beam_count);
 }
 
 TEST(SonarDetector, EveryDtypeGivesTheSameReturns) {
-  const sonar::Ping base = fromSim(wallPing(1.5, 13));
+  const sonar::Ping base = sim::toSonarPing(wallPing(1.5, 13));
   const std::vector<float> intensities = sonar::decodeIntensities(base);
   const sonar::PingDetector detector;
   const std::vector<sonar::BeamReturn> expected = detector.detect(base);
@@ -140,7 +130,7 @@ TEST(SonarDetector, EveryDtypeGivesTheSameReturns) {
 }
 
 TEST(SonarDetector, MalformedPingsThrowAndBadConfigsAreRefused) {
-  sonar::Ping p = fromSim(wallPing(1.0, 14));
+  sonar::Ping p = sim::toSonarPing(wallPing(1.0, 14));
   p.data.resize(p.data.size() - 1);
   EXPECT_THROW(sonar::PingDetector().detect(p), common::FormatError);
   std::vector<sonar::DetectorConfig> bad(5);

@@ -9,25 +9,13 @@
 
 #include "hull_modelling/sim/ray_caster.h"
 #include "hull_modelling/sim/sonar.h"
+#include "hull_modelling/sim/sonar_ping.h"
 #include "hull_modelling/sonar/sonar_mapper.h"
 #include "sim_worlds.h"
 
 using namespace hull_modelling;
 
-namespace {
-
-sonar::Ping fromSim(const sim::SonarPing& s) {
-  sonar::Ping p;
-  p.beam_directions = s.beam_directions;
-  p.ranges = s.ranges;
-  p.beam_count = s.beam_count;
-  p.dtype = static_cast<uint32_t>(s.dtype);
-  p.is_bigendian = s.is_bigendian;
-  p.data = s.data;
-  return p;
-}
-
-}  // namespace
+namespace {}  // namespace
 
 TEST(SonarMapper, APassAlongAWallMapsTheWall) {
   // The wall x = 1.2 of the world; the sonar 1.2 m off it, looking at it, moving
@@ -41,7 +29,8 @@ TEST(SonarMapper, APassAlongAWallMapsTheWall) {
     const Eigen::Vector3d forward(1.0, 0.0, -std::tan(5.0 * M_PI / 180.0));
     const Eigen::Isometry3d pose =
         test::sonarPose({0.0, 0.05 * k, 0.0}, forward, Eigen::Vector3d::UnitZ());
-    const sonar::PingResult r = mapper.process(fromSim(simulator.ping(pose, 100 + k)), pose);
+    const sonar::PingResult r =
+        mapper.process(sim::toSonarPing(simulator.ping(pose, 100 + k)), pose);
     ASSERT_TRUE(r.used) << r.error;
     for (const Eigen::Vector3f& p : r.points) {
       // The zero-elevation bound at range r: r sin(10 deg), here at most ~0.4 m

@@ -478,6 +478,17 @@ TEST_F(TsdfMapperNode, MeshesTheReplayedSurveyOnTheTrueStructure) {
   // is integrated; counted from z = 0 nothing would be.
   size_t sweeps = 0;
   const Counters start = status_->latest();  // the sweeps that waited for hull
+  // `hull` first reaches the node's tf listener with the transforms before the
+  // first sweep: wait until this process's listener has it, and a little more,
+  // so that the first sweep is not dropped as waiting for it.
+  const ros::Time first_stamp = replay_->sweeps.front().header.stamp;
+  publishTfUntil(first_stamp.toSec() + 0.15);
+  const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(10.0);
+  while (!tf_buffer_->canTransform("hull", "mav/odom", first_stamp) &&
+         ros::WallTime::now() < deadline) {
+    ros::WallDuration(0.02).sleep();
+  }
+  ros::WallDuration(0.3).sleep();
   for (const sensor_msgs::PointCloud2& sweep : replay_->sweeps) {
     publishTfUntil(sweep.header.stamp.toSec() + 0.15);
     const Counters c = publish(sweep);

@@ -4,6 +4,7 @@
 #include <random>
 #include <stdexcept>
 
+#include "hull_modelling/common/cell_key.h"
 #include "hull_modelling/mesh/closest_point.h"
 
 namespace hull_modelling {
@@ -42,17 +43,8 @@ SeenSurface::SeenSurface(const common::TriangleMesh& reference, float spacing, f
   samples_ = sampleSurface(reference, spacing, seed);
   for (uint32_t i = 0; i < samples_.size(); ++i) {
     const Eigen::Vector3i c = (samples_[i].point / cell_).array().floor().cast<int>();
-    cells_[key(c)].push_back(i);
+    cells_[common::cellKey(c)].push_back(i);
   }
-}
-
-uint64_t SeenSurface::key(const Eigen::Vector3i& cell) const {
-  // 21 bits per axis: +-200 km at 0.2 m cells.
-  uint64_t k = 0;
-  for (int i = 0; i < 3; ++i) {
-    k = (k << 21) | (static_cast<uint64_t>(cell[i] + (1 << 20)) & ((uint64_t(1) << 21) - 1));
-  }
-  return k;
 }
 
 void SeenSurface::add(const Eigen::Vector3f& point, float range) {
@@ -66,7 +58,7 @@ void SeenSurface::add(const Eigen::Vector3f& point, float range) {
   for (c.x() = first.x(); c.x() <= last.x(); ++c.x()) {
     for (c.y() = first.y(); c.y() <= last.y(); ++c.y()) {
       for (c.z() = first.z(); c.z() <= last.z(); ++c.z()) {
-        const auto it = cells_.find(key(c));
+        const auto it = cells_.find(common::cellKey(c));
         if (it == cells_.end()) continue;
         for (uint32_t i : it->second) {
           SurfaceSample& s = samples_[i];

@@ -2,6 +2,7 @@
 
 #include <cmath>
 
+#include "hull_modelling/common/cell_key.h"
 #include "hull_modelling/common/kd_tree.h"
 
 namespace hull_modelling {
@@ -10,13 +11,7 @@ namespace odometry {
 EdgeMap::EdgeMap(double cell_size, double voxel_size)
     : cell_size_(cell_size), voxel_size_(voxel_size) {}
 
-uint64_t EdgeMap::key(int x, int y, int z) {
-  // 21 bits per axis, offset so that negative indices stay distinct.
-  const uint64_t m = (1u << 21) - 1;
-  return ((static_cast<uint64_t>(x + (1 << 20)) & m) << 42) |
-         ((static_cast<uint64_t>(y + (1 << 20)) & m) << 21) |
-         (static_cast<uint64_t>(z + (1 << 20)) & m);
-}
+uint64_t EdgeMap::key(int x, int y, int z) { return common::cellKey(x, y, z); }
 
 uint64_t EdgeMap::cellKey(const Eigen::Vector3f& p) const {
   const Eigen::Vector3f c = p / static_cast<float>(cell_size_);

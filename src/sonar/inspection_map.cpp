@@ -7,6 +7,7 @@
 #include <octomap/OcTree.h>
 
 #include "hull_modelling/common/atomic_file.h"
+#include "hull_modelling/common/cell_key.h"
 #include "hull_modelling/common/error.h"
 #include "hull_modelling/common/ply_io.h"
 
@@ -48,7 +49,6 @@ InspectionMap::~InspectionMap() = default;
 
 size_t InspectionMap::add(const std::vector<Eigen::Vector3f>& points) {
   const uint32_t needed = static_cast<uint32_t>(config_.minPoints());
-  const double inv_cloud = 1.0 / config_.cloud_resolution;
   size_t new_voxels = 0;
   for (const Eigen::Vector3f& p : points) {
     if (!p.allFinite()) continue;
@@ -61,12 +61,7 @@ size_t InspectionMap::add(const std::vector<Eigen::Vector3f>& points) {
       ++occupied_;
       ++new_voxels;
     }
-    // The dense cloud's cell: 21 bits per axis.
-    const auto cell = [&](float v) {
-      return static_cast<uint64_t>(static_cast<int64_t>(std::floor(v * inv_cloud)) + (1 << 20)) &
-             0x1fffff;
-    };
-    Impl::Cell& c = impl_->cloud[cell(p.x()) | cell(p.y()) << 21 | cell(p.z()) << 42];
+    Impl::Cell& c = impl_->cloud[common::cellKey(p, config_.cloud_resolution)];
     c.sum += p.cast<double>();
     ++c.count;
   }

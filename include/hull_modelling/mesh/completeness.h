@@ -48,12 +48,10 @@ class SeenSurface {
   std::vector<SurfaceSample> seenSamples() const;
 
  private:
-  uint64_t key(const Eigen::Vector3i& cell) const;
-
   float radius_;
   float cell_;  ///< side of the cells the samples are kept in: 2 radius
   std::vector<SurfaceSample> samples_;
-  std::unordered_map<uint64_t, std::vector<uint32_t>> cells_;  ///< the samples in each cell
+  std::unordered_map<uint64_t, std::vector<uint32_t>> cells_;  ///< common::cellKey -> samples
 };
 
 struct RangeBand {

@@ -175,43 +175,44 @@ float Cfar::orderedThreshold(const float* x, size_t stride, const Window& w,
   return static_cast<float>(os_[m] * (*cells)[k - 1]);
 }
 
-float Cfar::threshold(const float* x, size_t n, size_t stride, size_t i) const {
+float Cfar::thresholdAt(const float* x, size_t n, size_t stride, size_t i, const double* prefix,
+                        size_t prefix_stride, std::vector<float>* cells) const {
   const Window w = window(n, i);
-  if (config_.kind == CfarKind::kOrderedStatistic) {
-    std::vector<float> cells;
-    return orderedThreshold(x, stride, w, &cells);
-  }
-  double lead = 0.0, lag = 0.0;
-  for (size_t k = w.lead_lo; k < w.lead_hi; ++k) lead += x[k * stride];
-  for (size_t k = w.lag_lo; k < w.lag_hi; ++k) lag += x[k * stride];
-  return fromSums(w, lead, lag);
+  if (config_.kind == CfarKind::kOrderedStatistic) return orderedThreshold(x, stride, w, cells);
+  const auto sum = [&](size_t lo, size_t hi) {
+    return prefix[hi * prefix_stride] - prefix[lo * prefix_stride];
+  };
+  return fromSums(w, sum(w.lead_lo, w.lead_hi), sum(w.lag_lo, w.lag_hi));
+}
+
+std::vector<double> Cfar::runningSums(const float* x, size_t n, size_t stride) const {
+  std::vector<double> prefix;
+  if (config_.kind == CfarKind::kOrderedStatistic) return prefix;  // not used
+  prefix.assign(n + 1, 0.0);
+  for (size_t k = 0; k < n; ++k) prefix[k + 1] = prefix[k] + x[k * stride];
+  return prefix;
+}
+
+float Cfar::threshold(const float* x, size_t n, size_t stride, size_t i) const {
+  const std::vector<double> prefix = runningSums(x, n, stride);
+  std::vector<float> cells;
+  return thresholdAt(x, n, stride, i, prefix.data(), 1, &cells);
 }
 
 size_t Cfar::firstDetection(const float* x, size_t n, size_t stride, size_t first, float min_value,
                             const double* prefix, size_t prefix_stride) const {
-  if (config_.kind == CfarKind::kOrderedStatistic) {
-    std::vector<float> cells;
-    for (size_t i = first; i < n; ++i) {
-      const float v = x[i * stride];
-      if (v >= min_value && v > orderedThreshold(x, stride, window(n, i), &cells)) return i;
-    }
-    return n;
-  }
   std::vector<double> local;
   if (prefix == nullptr) {
-    local.assign(n + 1, 0.0);
-    for (size_t k = 0; k < n; ++k) local[k + 1] = local[k] + x[k * stride];
+    local = runningSums(x, n, stride);
     prefix = local.data();
     prefix_stride = 1;
   }
-  const auto sum = [&](size_t lo, size_t hi) {
-    return prefix[hi * prefix_stride] - prefix[lo * prefix_stride];
-  };
+  std::vector<float> cells;
   for (size_t i = first; i < n; ++i) {
     const float v = x[i * stride];
-    if (v < min_value) continue;
-    const Window w = window(n, i);
-    if (v > fromSums(w, sum(w.lead_lo, w.lead_hi), sum(w.lag_lo, w.lag_hi))) return i;
+    if (v >= min_value && v > thresholdAt(x, n, stride, i, prefix, prefix_stride, &cells)) {
+      return i;
+    }
   }
   return n;
 }
@@ -219,21 +220,10 @@ size_t Cfar::firstDetection(const float* x, size_t n, size_t stride, size_t firs
 void Cfar::detect(const float* x, size_t n, size_t stride, std::vector<uint8_t>* hits,
                   size_t first) const {
   hits->assign(n, 0);
-  if (config_.kind == CfarKind::kOrderedStatistic) {
-    std::vector<float> cells;
-    for (size_t i = first; i < n; ++i) {
-      (*hits)[i] = x[i * stride] > orderedThreshold(x, stride, window(n, i), &cells);
-    }
-    return;
-  }
-  // Prefix sums: each window's sums in constant time.
-  std::vector<double> prefix(n + 1, 0.0);
-  for (size_t k = 0; k < n; ++k) prefix[k + 1] = prefix[k] + x[k * stride];
+  const std::vector<double> prefix = runningSums(x, n, stride);
+  std::vector<float> cells;
   for (size_t i = first; i < n; ++i) {
-    const Window w = window(n, i);
-    const double lead = prefix[w.lead_hi] - prefix[w.lead_lo];
-    const double lag = prefix[w.lag_hi] - prefix[w.lag_lo];
-    (*hits)[i] = x[i * stride] > fromSums(w, lead, lag);
+    (*hits)[i] = x[i * stride] > thresholdAt(x, n, stride, i, prefix.data(), 1, &cells);
   }
 }
 

@@ -87,6 +87,12 @@ class Cfar {
   float fromSums(const Window& w, double lead, double lag) const;
   float orderedThreshold(const float* x, size_t stride, const Window& w,
                          std::vector<float>* cells) const;
+  // The threshold of sample i: from the running sums `prefix` (CA, SO, GO) or
+  // the training cells themselves (OS, `cells` a buffer).
+  float thresholdAt(const float* x, size_t n, size_t stride, size_t i, const double* prefix,
+                    size_t prefix_stride, std::vector<float>* cells) const;
+  // prefix[k] = x[0] + ... + x[k - 1], k in [0, n]; empty for OS.
+  std::vector<double> runningSums(const float* x, size_t n, size_t stride) const;
 
   CfarConfig config_;
   int half_training_ = 0, half_guard_ = 0;

@@ -28,10 +28,12 @@
 #include <unordered_set>
 #include <vector>
 
+#include "hull_modelling/common/cell_key.h"
 #include "hull_modelling/common/trajectory.h"
 
 #include "bench_support.h"
 #include "hull_modelling/mesh/closest_point.h"
+#include "hull_modelling/sim/basic_worlds.h"
 #include "hull_modelling/sim/ray_caster.h"
 #include "hull_modelling/sim/sonar.h"
 #include "hull_modelling/sim/sonar_ping.h"
@@ -41,31 +43,6 @@
 using namespace hull_modelling;
 
 namespace {
-
-sim::World wall(double x) {
-  sim::World w;
-  w.name = "wall";
-  auto& v = w.structure.mesh.vertices;
-  const float d = static_cast<float>(x);
-  for (const Eigen::Vector3f& p : {Eigen::Vector3f(d, -50, -50), Eigen::Vector3f(d, 50, -50),
-                                   Eigen::Vector3f(d, 50, 50), Eigen::Vector3f(d, -50, 50)}) {
-    v.push_back(p);
-  }
-  w.structure.mesh.triangles = {Eigen::Vector3i(0, 1, 2), Eigen::Vector3i(0, 2, 3)};
-  w.structure.materials.assign(2, sim::Material::kHull);
-  return w;
-}
-
-Eigen::Isometry3d sonarPose(double tilt) {
-  // z forward along the world's x, tilted down; x up.
-  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
-  const Eigen::Vector3d z = Eigen::Vector3d(1, 0, -std::tan(tilt)).normalized();
-  const Eigen::Vector3d x = (Eigen::Vector3d::UnitZ() - z.z() * z).normalized();
-  t.linear().col(0) = x;
-  t.linear().col(1) = z.cross(x);
-  t.linear().col(2) = z;
-  return t;
-}
 
 // Shares of points within 0.05 and 0.20 m of the wall x = d.
 std::pair<double, double> precision(const std::vector<Eigen::Vector3f>& points, double d) {
@@ -80,7 +57,7 @@ std::pair<double, double> precision(const std::vector<Eigen::Vector3f>& points, 
 
 bool runCase(const std::string& name, int beams, int bins, sim::SonarDtype dtype, double target) {
   const double d = 1.5;
-  const sim::World world = wall(d);
+  const sim::World world = sim::wallWorld(d);
   const sim::RayCaster caster(world);
   sim::SonarConfig c;
   c.beam_count = beams;
@@ -88,7 +65,10 @@ bool runCase(const std::string& name, int beams, int bins, sim::SonarDtype dtype
   c.range_max = 5.0;
   c.dtype = dtype;
   const sim::SonarSimulator simulator(caster, c);
-  const Eigen::Isometry3d pose = sonarPose(5.0 * M_PI / 180.0);
+  // Looking along the world's x, tilted 5 degrees down.
+  const Eigen::Isometry3d pose =
+      sim::sonarPose(Eigen::Vector3d::Zero(), Eigen::Vector3d(1, 0, -std::tan(5.0 * M_PI / 180.0)),
+                     Eigen::Vector3d::UnitZ());
   std::vector<sonar::Ping> pings;
   for (uint32_t k = 0; k < 8; ++k) pings.push_back(sim::toSonarPing(simulator.ping(pose, 1 + k)));
 
@@ -150,14 +130,6 @@ class AuvRecorder : public sim::SurveySink {
   common::Trajectory truth;
 };
 
-// A voxel's integer coordinates as one key.
-uint64_t voxelKey(const Eigen::Vector3f& p, double res) {
-  const auto k = [&](float v) {
-    return static_cast<uint64_t>(static_cast<int64_t>(std::floor(v / res)) + (1 << 20)) & 0x1fffff;
-  };
-  return k(p.x()) | k(p.y()) << 21 | k(p.z()) << 42;
-}
-
 struct MapScores {
   double precision = 0.0, completeness = 0.0;
 };
@@ -170,7 +142,7 @@ MapScores scoreMap(const sonar::InspectionMap& map, const mesh::ClosestPointQuer
   std::unordered_set<uint64_t> occupied;
   size_t near = 0;
   for (const sonar::OccupiedVoxel& v : voxels) {
-    occupied.insert(voxelKey(v.centre, res));
+    occupied.insert(common::cellKey(v.centre, res));
     near += truth.closest(v.centre.cast<double>(), res).found();
   }
   size_t covered = 0;
@@ -181,7 +153,7 @@ MapScores scoreMap(const sonar::InspectionMap& map, const mesh::ClosestPointQuer
         for (int dz = -1; dz <= 1 && !found; ++dz) {
           const Eigen::Vector3f c =
               ((p / res).array().floor() + Eigen::Array3f(dx, dy, dz) + 0.5f).matrix() * res;
-          found = occupied.count(voxelKey(c, res)) && (c - p).norm() <= res;
+          found = occupied.count(common::cellKey(c, res)) && (c - p).norm() <= res;
         }
       }
     }
@@ -242,7 +214,7 @@ bool runSurvey(const char* world, uint32_t seed, double duration) {
       if (!t.allFinite()) continue;
       const Eigen::Vector3f w = (hull_T_sonar.cast<float>() * t);
       const Eigen::Vector3f cell = (w / 0.05f).array().floor().matrix();
-      if (swath_cells.insert(voxelKey(cell * 0.05f, 0.05)).second) swath.push_back(w);
+      if (swath_cells.insert(common::cellKey(cell * 0.05f, 0.05)).second) swath.push_back(w);
     }
     // The naive baseline: every pixel above the global threshold.
     const std::vector<float> v = sonar::decodeIntensities(ping);

@@ -8,10 +8,9 @@
 #include "hull_modelling/sim/sonar.h"
 #include "hull_modelling/sim/world.h"
 
-#include "sim_worlds.h"
+#include "hull_modelling/sim/basic_worlds.h"
 
 using namespace hull_modelling::sim;
-using namespace hull_modelling::test;
 
 namespace {
 

@@ -12,12 +12,12 @@
 #include <gtest/gtest.h>
 
 #include "hull_modelling/common/error.h"
+#include "hull_modelling/sim/basic_worlds.h"
 #include "hull_modelling/sim/ray_caster.h"
 #include "hull_modelling/sim/sonar.h"
 #include "hull_modelling/sim/sonar_ping.h"
 #include "hull_modelling/sonar/detector.h"
 #include "hull_modelling/sonar/oculus.h"
-#include "sim_worlds.h"
 #include "test_support.h"
 
 using namespace hull_modelling;
@@ -27,10 +27,10 @@ namespace {
 // A ping of a wall at distance d square to the sonar's zero-elevation plane
 // (the sonar looks along +x of the world, its up axis +z).
 sim::SonarPing wallPing(double d, uint32_t seed) {
-  static const sim::World world = test::wallWorld(d);
+  static const sim::World world = sim::wallWorld(d);
   static const sim::RayCaster caster(world);
   const sim::SonarSimulator sim(caster, sim::SonarConfig());
-  return sim.ping(test::sonarPose({0, 0, 0}, {1, 0, 0}, {0, 0, 1}), seed);
+  return sim.ping(sim::sonarPose({0, 0, 0}, {1, 0, 0}, {0, 0, 1}), seed);
 }
 
 }  // namespace

@@ -7,11 +7,11 @@
 
 #include <gtest/gtest.h>
 
+#include "hull_modelling/sim/basic_worlds.h"
 #include "hull_modelling/sim/ray_caster.h"
 #include "hull_modelling/sim/sonar.h"
 #include "hull_modelling/sim/sonar_ping.h"
 #include "hull_modelling/sonar/sonar_mapper.h"
-#include "sim_worlds.h"
 
 using namespace hull_modelling;
 
@@ -20,7 +20,7 @@ namespace {}  // namespace
 TEST(SonarMapper, APassAlongAWallMapsTheWall) {
   // The wall x = 1.2 of the world; the sonar 1.2 m off it, looking at it, moving
   // 2 m along it (y) in 40 pings, tilted 5 degrees down.
-  const sim::World world = test::wallWorld(1.2);
+  const sim::World world = sim::wallWorld(1.2);
   const sim::RayCaster caster(world);
   const sim::SonarSimulator simulator(caster, sim::SonarConfig());
   sonar::SonarMapper mapper;
@@ -28,7 +28,7 @@ TEST(SonarMapper, APassAlongAWallMapsTheWall) {
   for (int k = 0; k < 40; ++k) {
     const Eigen::Vector3d forward(1.0, 0.0, -std::tan(5.0 * M_PI / 180.0));
     const Eigen::Isometry3d pose =
-        test::sonarPose({0.0, 0.05 * k, 0.0}, forward, Eigen::Vector3d::UnitZ());
+        sim::sonarPose({0.0, 0.05 * k, 0.0}, forward, Eigen::Vector3d::UnitZ());
     const sonar::PingResult r =
         mapper.process(sim::toSonarPing(simulator.ping(pose, 100 + k)), pose);
     ASSERT_TRUE(r.used) << r.error;

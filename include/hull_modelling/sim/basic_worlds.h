@@ -1,18 +1,19 @@
 #pragma once
 
-// Small simulated worlds the tests share: quads, a wall, an empty world with or
-// without the water surface, and a sonar pose from its forward and up axes.
+// Small simulated worlds for tests and benches: quads, a wall, an empty world
+// with or without the water surface, and a sonar pose from its forward and up
+// axes.
 
 #include <Eigen/Geometry>
 
 #include "hull_modelling/sim/world.h"
 
 namespace hull_modelling {
-namespace test {
+namespace sim {
 
 // Adds the quad a, b, c, d (counter-clockwise seen from the front) to a part.
-inline void addQuad(sim::WorldPart& part, const Eigen::Vector3f& a, const Eigen::Vector3f& b,
-                    const Eigen::Vector3f& c, const Eigen::Vector3f& d, sim::Material m) {
+inline void addQuad(WorldPart& part, const Eigen::Vector3f& a, const Eigen::Vector3f& b,
+                    const Eigen::Vector3f& c, const Eigen::Vector3f& d, Material m) {
   const int base = static_cast<int>(part.mesh.vertices.size());
   for (const Eigen::Vector3f& p : {a, b, c, d}) part.mesh.vertices.push_back(p);
   part.mesh.vertices.width = static_cast<uint32_t>(part.mesh.vertices.size());
@@ -23,8 +24,8 @@ inline void addQuad(sim::WorldPart& part, const Eigen::Vector3f& a, const Eigen:
 }
 
 // A world with nothing in it but, optionally, the water surface at z = 0.
-inline sim::World emptyWorld(bool water) {
-  sim::World w;
+inline World emptyWorld(bool water) {
+  World w;
   w.name = "empty";
   w.has_water = water;
   w.water_level = 0.0;
@@ -32,12 +33,11 @@ inline sim::World emptyWorld(bool water) {
 }
 
 // A 100 m x 100 m steel wall in the plane x = d of `earth` (hull = earth).
-inline sim::World wallWorld(double d) {
-  sim::World w = emptyWorld(false);
+inline World wallWorld(double d) {
+  World w = emptyWorld(false);
   w.name = "wall";
   const float x = static_cast<float>(d);
-  addQuad(w.structure, {x, -50, -50}, {x, 50, -50}, {x, 50, 50}, {x, -50, 50},
-          sim::Material::kHull);
+  addQuad(w.structure, {x, -50, -50}, {x, 50, -50}, {x, 50, 50}, {x, -50, 50}, Material::kHull);
   return w;
 }
 
@@ -54,5 +54,5 @@ inline Eigen::Isometry3d sonarPose(const Eigen::Vector3d& origin, const Eigen::V
   return t;
 }
 
-}  // namespace test
+}  // namespace sim
 }  // namespace hull_modelling

@@ -213,8 +213,7 @@ bool runSurvey(const char* world, uint32_t seed, double duration) {
     for (const Eigen::Vector3f& t : sim_ping.true_point) {
       if (!t.allFinite()) continue;
       const Eigen::Vector3f w = (hull_T_sonar.cast<float>() * t);
-      const Eigen::Vector3f cell = (w / 0.05f).array().floor().matrix();
-      if (swath_cells.insert(common::cellKey(cell * 0.05f, 0.05)).second) swath.push_back(w);
+      if (swath_cells.insert(common::cellKey(w, 0.05)).second) swath.push_back(w);
     }
     // The naive baseline: every pixel above the global threshold.
     const std::vector<float> v = sonar::decodeIntensities(ping);

@@ -562,6 +562,9 @@ add_library(hull_modelling_sonar
 target_include_directories(hull_modelling_sonar PUBLIC include)
 target_include_directories(hull_modelling_sonar SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
 target_link_libraries(hull_modelling_sonar PUBLIC hull_modelling_common PRIVATE ${OCTOMAP_LIBRARIES})
+# The decoding loops vectorise only when comparisons may not trap (no FP
+# exceptions are enabled anywhere in the package).
+set_source_files_properties(src/sonar/ping.cpp PROPERTIES COMPILE_OPTIONS -fno-trapping-math)
 install(TARGETS hull_modelling_sonar
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}

@@ -47,12 +47,6 @@ struct Variant {
   size_t tracked = 0, weak = 0;  ///< sweeps registered; of them, with a weak direction
 };
 
-double threadSeconds() {
-  timespec t;
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
-  return t.tv_sec + 1e-9 * t.tv_nsec;
-}
-
 class Sink : public sim::SurveySink {
  public:
   Sink(std::vector<Variant>* variants, const sim::World* world,
@@ -74,13 +68,13 @@ class Sink : public sim::SurveySink {
     }
     for (Variant& v : *variants_) {
       // CPU time of this thread: the odometry's own core, whatever else runs.
-      const double t0 = threadSeconds();
+      const double t0 = bench::threadSeconds();
       const odometry::OdometryResult r = v.odom->process(sweep);
       if (r.status == odometry::OdometryResult::Status::kTracking) {
         ++v.tracked;
         v.weak += r.weak.count > 0;
       }
-      v.times.push_back(threadSeconds() - t0);
+      v.times.push_back(bench::threadSeconds() - t0);
       v.odom->waitForMapping();  // keep the runs comparable: the map is never late
     }
   }

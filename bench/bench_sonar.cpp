@@ -4,9 +4,9 @@
 // (every pixel above a global threshold turned into a point).
 //   targets: at least 2000 pings/s for 256 beams x 700 range bins of uint8 and
 //            500 pings/s for 512 beams x 1000 bins of float32.
-// The rate is the median over 7 batches of 100 pings. Also reported: the share
-// of the points within 0.05 m and 0.20 m of the wall, ours and the naive
-// baseline's.
+// The rate is the median over 7 batches of 100 pings, in the thread's CPU
+// time. Also reported: the share of the points within 0.05 m and 0.20 m of the
+// wall, ours and the naive baseline's.
 // Accuracy on simulated 60 s AUV surveys (the hull, seeds 1 and 2; the tank world
 // has no water), along the true poses in `hull`:
 //   targets: of our returns, 90 % within 0.05 m of the true surface where it is
@@ -78,13 +78,12 @@ bool runCase(const std::string& name, int beams, int bins, sim::SonarDtype dtype
     const sonar::PingResult r = mapper.process(ping, pose);
     ours.insert(ours.end(), r.points.begin(), r.points.end());
   }
-  // The median rate over 7 batches of 100 pings (a busy machine slows some).
+  // The median rate in the thread's CPU time over 7 batches of 100 pings.
   std::vector<double> rates;
   for (int batch = 0; batch < 7; ++batch) {
-    const auto t0 = std::chrono::steady_clock::now();
+    const double t0 = bench::threadSeconds();
     for (int i = 0; i < 100; ++i) mapper.process(pings[i % pings.size()], pose);
-    const auto t1 = std::chrono::steady_clock::now();
-    rates.push_back(100.0 / std::chrono::duration<double>(t1 - t0).count());
+    rates.push_back(100.0 / (bench::threadSeconds() - t0));
   }
   std::sort(rates.begin(), rates.end());
   const std::string p = "sonar." + name + ".";

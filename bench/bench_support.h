@@ -5,6 +5,7 @@
 //   BENCH <name> <value> <unit> target <op> <target> <met|missed>
 
 #include <cstdio>
+#include <ctime>
 #include <string>
 
 namespace hull_modelling {
@@ -24,6 +25,14 @@ inline bool report(const std::string& name, double value, const std::string& uni
 inline void info(const std::string& name, double value, const std::string& unit) {
   std::printf("BENCH %s %.6g %s\n", name.c_str(), value, unit.c_str());
   std::fflush(stdout);
+}
+
+/// CPU time of the calling thread, s: what a measurement "on one core" counts,
+/// whatever else the machine runs.
+inline double threadSeconds() {
+  timespec t;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return t.tv_sec + 1e-9 * t.tv_nsec;
 }
 
 }  // namespace bench

@@ -180,7 +180,10 @@ float Cfar::thresholdAt(const float* x, size_t n, size_t stride, size_t i, const
   const Window w = window(n, i);
   if (config_.kind == CfarKind::kOrderedStatistic) return orderedThreshold(x, stride, w, cells);
   const auto sum = [&](size_t lo, size_t hi) {
-    return prefix[hi * prefix_stride] - prefix[lo * prefix_stride];
+    if (prefix != nullptr) return prefix[hi * prefix_stride] - prefix[lo * prefix_stride];
+    double total = 0.0;  // the same sum for samples on a grid (decodeIntensities)
+    for (size_t k = lo; k < hi; ++k) total += x[k * stride];
+    return total;
   };
   return fromSums(w, sum(w.lead_lo, w.lead_hi), sum(w.lag_lo, w.lag_hi));
 }
@@ -200,15 +203,9 @@ float Cfar::threshold(const float* x, size_t n, size_t stride, size_t i) const {
 }
 
 size_t Cfar::firstDetection(const float* x, size_t n, size_t stride, size_t first, float min_value,
-                            const double* prefix, size_t prefix_stride) const {
-  std::vector<double> local;
-  if (prefix == nullptr) {
-    local = runningSums(x, n, stride);
-    prefix = local.data();
-    prefix_stride = 1;
-  }
+                            const double* prefix, size_t prefix_stride, size_t end) const {
   std::vector<float> cells;
-  for (size_t i = first; i < n; ++i) {
+  for (size_t i = first, last = std::min(n, end); i < last; ++i) {
     const float v = x[i * stride];
     if (v >= min_value && v > thresholdAt(x, n, stride, i, prefix, prefix_stride, &cells)) {
       return i;

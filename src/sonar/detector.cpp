@@ -9,72 +9,85 @@ namespace sonar {
 
 namespace {
 
-// Branch-free (min and max): speckle makes the order of neighbours random.
-inline void sort2(float& a, float& b) {
-  const float lo = std::min(a, b), hi = std::max(a, b);
-  a = lo;
-  b = hi;
+// Branch-free (min and max): speckle makes the order of neighbours random. By
+// value, unlike std::min and std::max, so that the loops below vectorise.
+inline float mx(float a, float b) { return a > b ? a : b; }
+inline float mn(float a, float b) { return a < b ? a : b; }
+inline float median3(float a, float b, float c) { return mx(mn(a, b), mn(mx(a, b), c)); }
+
+// The upper median of v[0, n) (v is reordered): small windows by insertion.
+float medianOf(float* v, size_t n) {
+  if (n > 16) {
+    std::nth_element(v, v + n / 2, v + n);
+    return v[n / 2];
+  }
+  for (size_t i = 1; i < n; ++i) {
+    const float x = v[i];
+    size_t j = i;
+    for (; j > 0 && v[j - 1] > x; --j) v[j] = v[j - 1];
+    v[j] = x;
+  }
+  return v[n / 2];
 }
 
-inline float median3(float a, float b, float c) {
-  return std::max(std::min(a, b), std::min(std::max(a, b), c));
+// The median of the window of half sizes hr x hb around (r, b), clipped at the
+// image's edges.
+float clippedMedian(const float* image, size_t nr, size_t nb, size_t r, size_t b, size_t hr,
+                    size_t hb, std::vector<float>* window) {
+  window->clear();
+  for (size_t rr = r > hr ? r - hr : 0; rr <= std::min(nr - 1, r + hr); ++rr) {
+    const float* row = image + rr * nb;
+    for (size_t bb = b > hb ? b - hb : 0; bb <= std::min(nb - 1, b + hb); ++bb) {
+      window->push_back(row[bb]);
+    }
+  }
+  return medianOf(window->data(), window->size());
 }
 
-// The 3 x 3 median: each column of three sorted, then the median of nine is the
-// median of the largest low, the median middle and the smallest high. The
-// border (a clipped window) takes the median of what it holds.
-void median3x3(const std::vector<float>& image, size_t nr, size_t nb,
-               std::vector<float>* out_vector, DetectorScratch* s) {
-  std::vector<float>& out = *out_vector;
-  out.resize(image.size());
+// Each column of three samples sorted: lo <= mid <= hi.
+void sortColumns(const float* __restrict a, const float* __restrict b, const float* __restrict c,
+                 size_t n, float* __restrict lo, float* __restrict mid, float* __restrict hi) {
+  for (size_t k = 0; k < n; ++k) {
+    const float l1 = mn(a[k], b[k]), h1 = mx(a[k], b[k]);
+    const float l2 = mn(h1, c[k]);
+    hi[k] = mx(h1, c[k]);
+    lo[k] = mn(l1, l2);
+    mid[k] = mx(l1, l2);
+  }
+}
+
+// The median of the nine samples of three neighbouring sorted columns: the
+// median of the largest low, the median middle and the smallest high. One
+// pointer per neighbour, so that the compiler keeps the loads apart and
+// vectorises the loop; out[k] is the median around column k + 1.
+void medianOfColumns(const float* __restrict lo, const float* __restrict mid,
+                     const float* __restrict hi, size_t n, float* __restrict out) {
+  const float *l0 = lo, *l1 = lo + 1, *l2 = lo + 2;
+  const float *m0 = mid, *m1 = mid + 1, *m2 = mid + 2;
+  const float *h0 = hi, *h1 = hi + 1, *h2 = hi + 2;
+  for (size_t k = 0; k + 2 < n; ++k) {
+    const float l = mx(mx(l0[k], l1[k]), l2[k]);
+    const float m = median3(m0[k], m1[k], m2[k]);
+    const float h = mn(mn(h0[k], h1[k]), h2[k]);
+    out[k] = median3(l, m, h);
+  }
+}
+
+// The 3 x 3 median of row r (0 < r < nr - 1), beams [b0, b1); the first and
+// last beam take the median of their clipped window.
+void median3x3Row(const float* image, size_t nr, size_t nb, size_t r, size_t b0, size_t b1,
+                  float* out, DetectorScratch* s) {
   s->lo.resize(nb);
   s->mid.resize(nb);
   s->hi.resize(nb);
-  // One row of sorted columns; no pointer here aliases another.
-  float* __restrict lo = s->lo.data();
-  float* __restrict mid = s->mid.data();
-  float* __restrict hi = s->hi.data();
-  for (size_t r = 1; r + 1 < nr; ++r) {
-    const float* __restrict a = &image[(r - 1) * nb];
-    const float* __restrict b = &image[r * nb];
-    const float* __restrict c = &image[(r + 1) * nb];
-    for (size_t k = 0; k < nb; ++k) {
-      float x = a[k], y = b[k], z = c[k];
-      sort2(x, y);
-      sort2(y, z);
-      sort2(x, y);
-      lo[k] = x;
-      mid[k] = y;
-      hi[k] = z;
-    }
-    float* __restrict o = &out[r * nb];
-    for (size_t k = 1; k + 1 < nb; ++k) {
-      const float l = std::max({lo[k - 1], lo[k], lo[k + 1]});
-      const float m = median3(mid[k - 1], mid[k], mid[k + 1]);
-      const float h = std::min({hi[k - 1], hi[k], hi[k + 1]});
-      o[k] = median3(l, m, h);
-    }
-  }
-  // The border.
-  std::vector<float> w;
-  const auto clipped = [&](size_t r, size_t k) {
-    w.clear();
-    for (size_t rr = r > 0 ? r - 1 : 0; rr <= std::min(nr - 1, r + 1); ++rr) {
-      for (size_t kk = k > 0 ? k - 1 : 0; kk <= std::min(nb - 1, k + 1); ++kk) {
-        w.push_back(image[rr * nb + kk]);
-      }
-    }
-    std::nth_element(w.begin(), w.begin() + w.size() / 2, w.end());
-    out[r * nb + k] = w[w.size() / 2];
-  };
-  for (size_t k = 0; k < nb; ++k) {
-    clipped(0, k);
-    clipped(nr - 1, k);
-  }
-  for (size_t r = 1; r + 1 < nr; ++r) {
-    clipped(r, 0);
-    clipped(r, nb - 1);
-  }
+  const size_t k0 = b0 > 0 ? b0 - 1 : 0, k1 = std::min(nb, b1 + 1);
+  sortColumns(image + (r - 1) * nb + k0, image + r * nb + k0, image + (r + 1) * nb + k0, k1 - k0,
+              s->lo.data(), s->mid.data(), s->hi.data());
+  // Beams k0 + 1 .. k1 - 2 have both neighbours.
+  float* o = out + r * nb;
+  medianOfColumns(s->lo.data(), s->mid.data(), s->hi.data(), k1 - k0, o + k0 + 1);
+  if (b0 == 0) o[0] = clippedMedian(image, nr, nb, r, 0, 1, 1, &s->window);
+  if (b1 == nb) o[nb - 1] = clippedMedian(image, nr, nb, r, nb - 1, 1, 1, &s->window);
 }
 
 }  // namespace
@@ -134,89 +147,174 @@ std::shared_ptr<const Cfar> PingDetector::cfar(const CfarConfig& c) const {
 
 std::vector<float> PingDetector::despeckle(const std::vector<float>& image, size_t ranges,
                                            size_t beams) const {
-  std::vector<float> out;
+  std::vector<float> out(image.size());
   DetectorScratch scratch;
-  despeckleInto(image, ranges, beams, &out, &scratch);
+  despeckleRows(image.data(), ranges, beams, 0, ranges, 0, beams, out.data(), &scratch);
   return out;
 }
 
-void PingDetector::despeckleInto(const std::vector<float>& image, size_t ranges, size_t beams,
-                                 std::vector<float>* out_vector, DetectorScratch* scratch) const {
-  const int hr = config_.speckle_range_bins / 2, hb = config_.speckle_beams / 2;
-  if (hr == 0 && hb == 0) {
-    *out_vector = image;
-    return;
-  }
-  if (hr == 1 && hb == 1 && ranges >= 3 && beams >= 3) {
-    median3x3(image, ranges, beams, out_vector, scratch);
-    return;
-  }
-  const long long nr = static_cast<long long>(ranges), nb = static_cast<long long>(beams);
-  std::vector<float>& out = *out_vector;
-  out.resize(image.size());
-  std::vector<float> window;
-  window.reserve((2 * hr + 1) * (2 * hb + 1));
-  for (long long r = 0; r < nr; ++r) {
-    for (long long b = 0; b < nb; ++b) {
-      // The window clipped at the image's edges.
-      window.clear();
-      for (long long rr = std::max(0LL, r - hr); rr <= std::min(nr - 1, r + hr); ++rr) {
-        const float* row = &image[static_cast<size_t>(rr * nb)];
-        for (long long bb = std::max(0LL, b - hb); bb <= std::min(nb - 1, b + hb); ++bb) {
-          window.push_back(row[bb]);
-        }
+void PingDetector::despeckleRows(const float* image, size_t nr, size_t nb, size_t r0, size_t r1,
+                                 size_t b0, size_t b1, float* out, DetectorScratch* s) const {
+  const size_t hr = static_cast<size_t>(config_.speckle_range_bins / 2);
+  const size_t hb = static_cast<size_t>(config_.speckle_beams / 2);
+  for (size_t r = r0; r < r1; ++r) {
+    if (hr == 0 && hb == 0) {
+      std::copy(image + r * nb + b0, image + r * nb + b1, out + r * nb + b0);
+    } else if (hr == 1 && hb == 1 && r > 0 && r + 1 < nr && nb >= 3) {
+      median3x3Row(image, nr, nb, r, b0, b1, out, s);
+    } else {
+      for (size_t b = b0; b < b1; ++b) {
+        out[r * nb + b] = clippedMedian(image, nr, nb, r, b, hr, hb, &s->window);
       }
-      const size_t mid = window.size() / 2;
-      std::nth_element(window.begin(), window.begin() + mid, window.end());
-      out[static_cast<size_t>(r * nb + b)] = window[mid];
     }
   }
+}
+
+void PingDetector::despeckleColumn(const RowDecoder& decoder, size_t decoded, size_t nr, size_t nb,
+                                   size_t b, size_t ready, DetectorScratch* s) const {
+  const size_t hr = static_cast<size_t>(config_.speckle_range_bins / 2);
+  const size_t hb = static_cast<size_t>(config_.speckle_beams / 2);
+  const float* raw = s->raw.data();
+  s->column.resize(nr);
+  float* column = s->column.data();
+  for (size_t r = 0; r < ready; ++r) column[r] = s->image[r * nb + b];
+  if (ready >= nr) return;
+  if (!(hr == 1 && hb == 1 && b > 0 && b + 1 < nb && nr >= 3)) {
+    decoder.decode(decoded, nr, b > hb ? b - hb : 0, b + hb + 1, s->raw.data());
+    for (size_t r = ready; r < nr; ++r) {
+      column[r] = clippedMedian(raw, nr, nb, r, b, hr, hb, &s->window);
+    }
+    return;
+  }
+  // The 3 x 3 median with the roles of range and beam swapped: the three beams
+  // of each bin, decoded straight into contiguous buffers, sorted, then the
+  // median over three neighbouring bins.
+  const size_t r0 = ready > 0 ? ready - 1 : 0, n = nr - r0;
+  std::vector<float>* beams[3] = {&s->ca, &s->cb, &s->cc};
+  for (int c = 0; c < 3; ++c) {
+    std::vector<float>& v = *beams[c];
+    v.resize(n);
+    const size_t beam = b + c - 1;
+    size_t r = r0;
+    for (; r < std::min(decoded, nr); ++r) v[r - r0] = raw[r * nb + beam];
+    decoder.decodeBeam(beam, r, nr, v.data() + (r - r0));
+  }
+  for (std::vector<float>* v : {&s->lo, &s->mid, &s->hi}) v->resize(n);
+  sortColumns(s->ca.data(), s->cb.data(), s->cc.data(), n, s->lo.data(), s->mid.data(),
+              s->hi.data());
+  medianOfColumns(s->lo.data(), s->mid.data(), s->hi.data(), n, column + r0 + 1);
+  // The first and last bins: the median of the six samples their window holds.
+  const auto edge = [&](size_t k0) {
+    float w[6] = {s->ca[k0], s->cb[k0], s->cc[k0], s->ca[k0 + 1], s->cb[k0 + 1], s->cc[k0 + 1]};
+    return medianOf(w, 6);
+  };
+  if (ready == 0) column[0] = edge(0);
+  column[nr - 1] = edge(n - 2);
 }
 
 std::vector<BeamReturn> PingDetector::detect(const Ping& ping, DetectionStats* stats,
                                              DetectorScratch* scratch) const {
   DetectorScratch local;
   DetectorScratch& s = scratch != nullptr ? *scratch : local;
-  decodeIntensities(ping, &s.raw);  // validates
+  const RowDecoder decoder(ping);  // validates
   const size_t nr = ping.ranges.size(), nb = ping.beam_count;
-  despeckleInto(s.raw, nr, nb, &s.image, &s);
-  const std::vector<float>& image = s.image;
+  s.raw.resize(nr * nb);
+  s.image.resize(nr * nb);
+  const float* image = s.image.data();
   const size_t first = static_cast<size_t>(
       std::lower_bound(ping.ranges.begin(), ping.ranges.end(), config_.min_range) -
       ping.ranges.begin());
-
   const std::shared_ptr<const Cfar> cfar = this->cfar(cfarFor(ping.ranges));
-  // Running sums along range of every beam, row by row: prefix[r * nb + b] is
-  // the sum of bins [0, r) of beam b.
-  const bool sums = cfar->config().kind != CfarKind::kOrderedStatistic;
-  if (sums) {
-    s.prefix.resize((nr + 1) * nb);
-    double* __restrict p = s.prefix.data();
-    std::fill(p, p + nb, 0.0);
-    for (size_t r = 0; r < nr; ++r) {
-      const float* __restrict row = &image[r * nb];
-      const double* __restrict above = p + r * nb;
-      double* __restrict next = p + (r + 1) * nb;
-      for (size_t b = 0; b < nb; ++b) next[b] = above[b] + row[b];
+
+  // The beams still searched, and each beam's first detection (nr: none).
+  s.active.clear();
+  s.hit.assign(nb, nr);
+  for (size_t b = 0; b < nb; ++b) {
+    const Eigen::Vector3f& d = ping.beam_directions[b];
+    // The zero-elevation plane is x = 0; a beam straight up or down has no place in it.
+    if (Eigen::Vector2f(d.y(), d.z()).norm() > 1e-6f) s.active.push_back(static_cast<uint32_t>(b));
+  }
+
+  // The image is decoded and despeckled a block of bins at a time, only
+  // as far as the beams still searched need it, and only in their columns (the
+  // beams searched only shrink, so the rows done before hold every column
+  // needed now).
+  const size_t hr = static_cast<size_t>(config_.speckle_range_bins / 2);
+  const size_t hb = static_cast<size_t>(config_.speckle_beams / 2);
+  size_t decoded = 0, ready = 0;
+  const auto prepare = [&](size_t upto) {
+    upto = std::min(upto, nr);
+    if (upto <= ready) return;
+    const size_t raw_upto = std::min(nr, upto + hr);
+    // Runs of the beams searched; short gaps are filled (a longer loop is cheaper
+    // than another one).
+    constexpr uint32_t kGap = 8;
+    for (size_t i = 0; i < s.active.size();) {
+      size_t j = i + 1;
+      while (j < s.active.size() && s.active[j] - s.active[j - 1] <= kGap) ++j;
+      const size_t b0 = s.active[i], b1 = s.active[j - 1] + 1;
+      decoder.decode(decoded, raw_upto, b0 > hb ? b0 - hb : 0, b1 + hb, s.raw.data());
+      despeckleRows(s.raw.data(), nr, nb, ready, upto, b0, b1, s.image.data(), &s);
+      i = j;
+    }
+    decoded = std::max(decoded, raw_upto);
+    ready = upto;
+  };
+  constexpr size_t kBlock = 32;
+  size_t begin = first;
+  // Down the rows while many beams are searched.
+  for (; begin < nr && s.active.size() * 8 > nb; begin += kBlock) {
+    const size_t end = std::min(nr, begin + kBlock);
+    prepare(end + cfar->reach());
+    // Which beams reach the intensity gate in the block at all: most do not
+    // (the water column), and their CFAR tests are skipped.
+    const size_t b0 = s.active.front(), b1 = s.active.back() + 1;
+    s.gate.assign(nb, 0);
+    uint8_t* __restrict gate = s.gate.data();
+    for (size_t r = begin; r < end; ++r) {
+      const float* __restrict row = image + r * nb;
+      for (size_t b = b0; b < b1; ++b) gate[b] |= row[b] >= config_.min_intensity;
+    }
+    size_t still = 0;
+    for (const uint32_t b : s.active) {
+      if (gate[b] == 0) {
+        s.active[still++] = b;
+        continue;
+      }
+      const size_t r =
+          cfar->firstDetection(image + b, nr, nb, begin, config_.min_intensity, nullptr, 1, end);
+      if (r < nr) {
+        s.hit[b] = r;
+      } else {
+        s.active[still++] = b;
+      }
+    }
+    s.active.resize(still);
+  }
+  // The few beams left (no return yet, often none at all), each down its own
+  // column: contiguous buffers, so that a bin costs what it costs in a row.
+  if (begin < nr) {
+    for (const uint32_t b : s.active) {
+      despeckleColumn(decoder, decoded, nr, nb, b, ready, &s);
+      const float* column = s.column.data();
+      const size_t r = cfar->firstDetection(column, nr, 1, begin, config_.min_intensity);
+      s.hit[b] = r;
+      if (r < nr) s.image[r * nb + b] = column[r];
     }
   }
 
   // Each beam's closest reliable return.
   std::vector<BeamReturn> found;
   for (size_t b = 0; b < nb; ++b) {
-    const Eigen::Vector3f& d = ping.beam_directions[b];
-    const Eigen::Vector2f horizontal(d.y(), d.z());  // the zero-elevation plane: x = 0
-    if (!(horizontal.norm() > 1e-6f)) continue;      // a beam straight up or down
-    const float* column = image.data() + b;
-    const size_t r = cfar->firstDetection(column, nr, nb, first, config_.min_intensity,
-                                          sums ? s.prefix.data() + b : nullptr, nb);
+    const size_t r = s.hit[b];
     if (r >= nr) continue;
+    const Eigen::Vector3f& d = ping.beam_directions[b];
     BeamReturn ret;
     ret.beam = static_cast<uint32_t>(b);
     ret.bin = static_cast<uint32_t>(r);
     ret.range = ping.ranges[r];
-    ret.intensity = column[r * nb];
-    const Eigen::Vector2f u = horizontal.normalized() * ret.range;
+    ret.intensity = image[r * nb + b];
+    const Eigen::Vector2f u = Eigen::Vector2f(d.y(), d.z()).normalized() * ret.range;
     ret.point = Eigen::Vector3f(config_.vertical_offset, u.x(), u.y());
     found.push_back(ret);
   }
@@ -238,9 +336,8 @@ std::vector<BeamReturn> PingDetector::detect(const Ping& ping, DetectionStats* s
       }
       bool keep = static_cast<int>(ranges.size()) >= config_.window_min_returns;
       if (keep) {
-        const size_t mid = ranges.size() / 2;
-        std::nth_element(ranges.begin(), ranges.begin() + mid, ranges.end());
-        keep = std::abs(found[i].range - ranges[mid]) <= config_.window_tolerance;
+        const float median = medianOf(ranges.data(), ranges.size());
+        keep = std::abs(found[i].range - median) <= config_.window_tolerance;
       }
       if (keep) {
         kept.push_back(found[i]);

@@ -118,12 +118,91 @@ void validatePing(const Ping& ping) {
   }
 }
 
-// x on the grid of 1/kGrid (0 when not finite).
+// x on the grid of 1/kGrid, halves to even (0 when not finite or beyond 1e15).
+// Rounded by adding and taking away 2^52 + 2^51, exact below 2^51 and
+// branch-free, so that the decoding loops vectorise.
 inline float onGrid(double x) {
-  if (!(std::abs(x) < 1e15)) return 0.0f;
-  const double y = x * kGrid;
-  return static_cast<float>(static_cast<double>(static_cast<int64_t>(y + (y >= 0.0 ? 0.5 : -0.5))) /
-                            kGrid);
+  constexpr double kRound = 6755399441055744.0;
+  const double y = std::abs(x * kGrid);
+  const double r = std::copysign((y + kRound) - kRound, x) * (1.0 / kGrid);
+  return std::abs(x) < 1e15 ? static_cast<float>(r) : 0.0f;
+}
+
+RowDecoder::RowDecoder(const Ping& ping)
+    : ping_(ping), swap_(ping.is_bigendian != hostIsBigEndian()) {
+  validatePing(ping);
+  withType(ping.dtype, [&](auto t) {
+    using T = decltype(t);
+    if constexpr (sizeof(T) == 1) {
+      // One byte: a table of the 256 values.
+      for (int k = 0; k < 256; ++k) {
+        const T v = static_cast<T>(static_cast<uint8_t>(k));
+        table_[k] = onGrid(std::max(0.0, static_cast<double>(v) * toEightBit<T>()));
+      }
+    }
+  });
+}
+
+template <typename T>
+void RowDecoder::decodeRun(const uint8_t* src, size_t n, float* out) const {
+  if constexpr (sizeof(T) == 1) {
+    for (size_t i = 0; i < n; ++i) out[i] = table_[src[i]];
+    return;
+  }
+  const double scale = toEightBit<T>();
+  if constexpr (std::is_floating_point_v<T>) {
+    if (!swap_) {
+      // The host's own floats: no byte shuffling.
+      for (size_t i = 0; i < n; ++i) {
+        T v;
+        std::memcpy(&v, src + i * sizeof(T), sizeof(T));
+        out[i] = onGrid(static_cast<double>(v) * scale);
+      }
+      return;
+    }
+  }
+  for (size_t i = 0; i < n; ++i, src += sizeof(T)) {
+    uint8_t bytes[sizeof(T)];
+    std::memcpy(bytes, src, sizeof(T));
+    if (swap_) std::reverse(bytes, bytes + sizeof(T));
+    T v;
+    std::memcpy(&v, bytes, sizeof(T));
+    double x = static_cast<double>(v) * scale;
+    if constexpr (std::is_signed_v<T> && !std::is_floating_point_v<T>) x = std::max(x, 0.0);
+    // On a grid of 1/1024 of an 8-bit step, so that one image sent in any type
+    // fine enough for it decodes to the same values (thresholds see no ties).
+    out[i] = onGrid(x);
+  }
+}
+
+void RowDecoder::decodeBeam(size_t b, size_t r0, size_t r1, float* out) const {
+  const size_t nb = ping_.beam_count;
+  r1 = std::min(r1, ping_.ranges.size());
+  if (r0 >= r1 || b >= nb) return;
+  withType(ping_.dtype, [&](auto t) {
+    using T = decltype(t);
+    const uint8_t* src = ping_.data.data() + (r0 * nb + b) * sizeof(T);
+    for (size_t r = r0; r < r1; ++r, src += nb * sizeof(T)) decodeRun<T>(src, 1, out + (r - r0));
+  });
+}
+
+void RowDecoder::decode(size_t r0, size_t r1, size_t b0, size_t b1, float* image) const {
+  const size_t nb = ping_.beam_count;
+  r1 = std::min(r1, ping_.ranges.size());
+  b1 = std::min<size_t>(b1, nb);
+  if (r0 >= r1 || b0 >= b1) return;
+  withType(ping_.dtype, [&](auto t) {
+    using T = decltype(t);
+    const uint8_t* data = ping_.data.data();
+    if (b0 == 0 && b1 == nb) {
+      decodeRun<T>(data + r0 * nb * sizeof(T), (r1 - r0) * nb, image + r0 * nb);
+      return;
+    }
+    for (size_t r = r0; r < r1; ++r) {
+      const size_t i = r * nb + b0;
+      decodeRun<T>(data + i * sizeof(T), b1 - b0, image + i);
+    }
+  });
 }
 
 std::vector<float> decodeIntensities(const Ping& ping) {
@@ -132,50 +211,10 @@ std::vector<float> decodeIntensities(const Ping& ping) {
   return out;
 }
 
-void decodeIntensities(const Ping& ping, std::vector<float>* out_vector) {
-  validatePing(ping);
-  const size_t n = ping.ranges.size() * ping.beam_count;
-  out_vector->resize(n);
-  float* out = out_vector->data();
-  const bool swap = ping.is_bigendian != hostIsBigEndian();
-  withType(ping.dtype, [&](auto t) {
-    using T = decltype(t);
-    if constexpr (sizeof(T) == 1) {
-      // One byte: a table of the 256 values.
-      float table[256];
-      for (int k = 0; k < 256; ++k) {
-        const T v = static_cast<T>(static_cast<uint8_t>(k));
-        table[k] = onGrid(std::max(0.0, static_cast<double>(v) * toEightBit<T>()));
-      }
-      for (size_t i = 0; i < n; ++i) out[i] = table[ping.data[i]];
-      return;
-    }
-    const double scale = toEightBit<T>();
-    const uint8_t* src = ping.data.data();
-    if constexpr (std::is_floating_point_v<T>) {
-      if (!swap) {
-        // The host's own floats: no byte shuffling.
-        for (size_t i = 0; i < n; ++i, src += sizeof(T)) {
-          T v;
-          std::memcpy(&v, src, sizeof(T));
-          out[i] = onGrid(static_cast<double>(v) * scale);
-        }
-        return;
-      }
-    }
-    for (size_t i = 0; i < n; ++i, src += sizeof(T)) {
-      uint8_t bytes[sizeof(T)];
-      std::memcpy(bytes, src, sizeof(T));
-      if (swap) std::reverse(bytes, bytes + sizeof(T));
-      T v;
-      std::memcpy(&v, bytes, sizeof(T));
-      double x = static_cast<double>(v) * scale;
-      if constexpr (std::is_signed_v<T> && !std::is_floating_point_v<T>) x = std::max(x, 0.0);
-      // On a grid of 1/1024 of an 8-bit step, so that one image sent in any type
-      // fine enough for it decodes to the same values (thresholds see no ties).
-      out[i] = onGrid(x);
-    }
-  });
+void decodeIntensities(const Ping& ping, std::vector<float>* out) {
+  const RowDecoder decoder(ping);
+  out->resize(ping.ranges.size() * ping.beam_count);
+  decoder.decode(0, ping.ranges.size(), 0, ping.beam_count, out->data());
 }
 
 std::vector<uint8_t> encodeIntensities(const std::vector<float>& intensities, uint32_t dtype,

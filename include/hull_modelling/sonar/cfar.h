@@ -68,9 +68,17 @@ class Cfar {
   /// The first sample from `first` on that exceeds both its threshold and
   /// `min_value`, or n when none does. `prefix`, when given (not for OS), holds
   /// the running sums of the series: prefix[k * prefix_stride] = x[0] + ... +
-  /// x[k - 1] for k in [0, n] (one table serves every beam of an image).
+  /// x[k - 1] for k in [0, n] (one table serves every beam of an image);
+  /// without it the training cells of the samples above `min_value` are summed
+  /// (cheaper when few are).
+  /// Only samples before `end` are tested (the series is still n long: the
+  /// thresholds of samples before `end` read up to `reach()` samples past them).
   size_t firstDetection(const float* x, size_t n, size_t stride, size_t first, float min_value,
-                        const double* prefix = nullptr, size_t prefix_stride = 1) const;
+                        const double* prefix = nullptr, size_t prefix_stride = 1,
+                        size_t end = static_cast<size_t>(-1)) const;
+
+  /// How many samples past the one under test its threshold reads.
+  size_t reach() const { return static_cast<size_t>(half_guard_ + half_training_); }
 
   /// Whether each sample exceeds its threshold (hits[i] = 1), for samples from
   /// `first` on; samples before `first` are 0.

@@ -5,7 +5,8 @@
 // return (above the intensity gate, beyond the minimum range), which is placed
 // on the sonar's zero-elevation plane (the hull taken as locally flat: at range
 // r the height error is at most r sin(aperture / 2)); returns far from the
-// median range of their neighbouring beams are dropped.
+// median range of their neighbouring beams are dropped. The image is decoded
+// and despeckled only as far as the beams still searched need it.
 
 #include <cstddef>
 #include <cstdint>
@@ -73,8 +74,10 @@ struct DetectionStats {
 
 /// Buffers a caller keeps from ping to ping so that detect() allocates nothing.
 struct DetectorScratch {
-  std::vector<float> raw, image, lo, mid, hi;
-  std::vector<double> prefix;  ///< running sums along range, (ranges + 1) x beams
+  std::vector<float> raw, image, lo, mid, hi, window, column, ca, cb, cc;
+  std::vector<uint32_t> active;
+  std::vector<uint8_t> gate;
+  std::vector<size_t> hit;
 };
 
 class PingDetector {
@@ -96,8 +99,15 @@ class PingDetector {
   std::vector<float> despeckle(const std::vector<float>& image, size_t ranges, size_t beams) const;
 
  private:
-  void despeckleInto(const std::vector<float>& image, size_t ranges, size_t beams,
-                     std::vector<float>* out, DetectorScratch* scratch) const;
+  /// Range bins [r0, r1) of beams [b0, b1) of the despeckled image into out
+  /// (both nr x nb, range-bin major).
+  void despeckleRows(const float* image, size_t nr, size_t nb, size_t r0, size_t r1, size_t b0,
+                     size_t b1, float* out, DetectorScratch* scratch) const;
+  /// Beam b of the despeckled image into scratch->column (all bins): bins
+  /// before `ready` from scratch->image, the others computed, decoding what
+  /// scratch->raw does not hold (bins from `decoded` on).
+  void despeckleColumn(const RowDecoder& decoder, size_t decoded, size_t nr, size_t nb, size_t b,
+                       size_t ready, DetectorScratch* scratch) const;
   /// The detector for a configuration's cell counts, made once.
   std::shared_ptr<const Cfar> cfar(const CfarConfig& c) const;
 

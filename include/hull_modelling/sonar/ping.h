@@ -60,10 +60,31 @@ void validatePing(const Ping& ping);
 /// types map their largest value to 255 (negative values of signed types to 0),
 /// floating-point samples are in full-scale units (1 is 255) and are not
 /// clamped; NaN samples become 0. Values are rounded to 1/1024 of an 8-bit
-/// step. Validates the ping first (validatePing).
+/// step (halves to even). Validates the ping first (validatePing).
 std::vector<float> decodeIntensities(const Ping& ping);
 /// The same into `out` (resized; its memory reused from ping to ping).
 void decodeIntensities(const Ping& ping, std::vector<float>* out);
+
+/// decodeIntensities range bin by range bin, for a detector that stops reading
+/// a ping once every beam has its return.
+class RowDecoder {
+ public:
+  /// Validates the ping (validatePing); the ping must outlive the decoder.
+  explicit RowDecoder(const Ping& ping);
+  /// Range bins [r0, r1) of beams [b0, b1) into image (all bins and beams,
+  /// range-bin major); bins and beams past the last are ignored.
+  void decode(size_t r0, size_t r1, size_t b0, size_t b1, float* image) const;
+  /// Bins [r0, r1) of beam b into out[0, r1 - r0).
+  void decodeBeam(size_t b, size_t r0, size_t r1, float* out) const;
+
+ private:
+  template <typename T>
+  void decodeRun(const uint8_t* src, size_t n, float* out) const;
+
+  const Ping& ping_;
+  bool swap_;
+  float table_[256] = {};  ///< one-byte dtypes
+};
 
 /// The samples of `intensities` (8-bit scale, range-bin major) written in `dtype`
 /// and byte order: the inverse of decodeIntensities up to the type's resolution.

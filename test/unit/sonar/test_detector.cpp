@@ -242,3 +242,54 @@ TEST(SonarDetector, DespeckleIsTheMedianOfTheWindowClippedAtTheBorder) {
     }
   }
 }
+
+TEST(SonarDetector, StoppingAtEachBeamsReturnFindsWhatAFullScanFinds) {
+  // detect() decodes and despeckles only as far as the beams still searched
+  // need; the reference scans the whole despeckled image, beam by beam. Beams
+  // with no return at all (blanked: the border beams, single beams and a run)
+  // are searched to the last bin.
+  sonar::Ping base = sim::toSonarPing(wallPing(1.5, 15));
+  std::vector<float> intensities = sonar::decodeIntensities(base);
+  const size_t nb = base.beam_count, nr = base.ranges.size();
+  for (size_t b : {size_t{0}, size_t{1}, size_t{7}, nb / 2, nb / 2 + 1, nb / 2 + 2, nb - 1}) {
+    for (size_t r = 0; r < nr; ++r) intensities[r * nb + b] = 0.5f * (r % 7);
+  }
+  for (uint32_t dtype : {0u, 8u}) {
+    base.dtype = dtype;
+    base.data = sonar::encodeIntensities(intensities, dtype, false);
+    for (int variant = 0; variant < 3; ++variant) {
+      SCOPED_TRACE(std::string(sonar::dtypeName(dtype)) + ", variant " + std::to_string(variant));
+      sonar::DetectorConfig c;
+      c.window_beams = 1;  // every beam's first detection, unfiltered
+      c.window_min_returns = 1;
+      if (variant == 1) c.speckle_range_bins = 5;
+      if (variant == 2) c.cfar.kind = sonar::CfarKind::kOrderedStatistic;
+      const sonar::PingDetector detector(c);
+      const std::vector<float> image = detector.despeckle(sonar::decodeIntensities(base), nr, nb);
+      const sonar::Cfar cfar(detector.cfarFor(base.ranges));
+      const size_t first = static_cast<size_t>(
+          std::lower_bound(base.ranges.begin(), base.ranges.end(), c.min_range) -
+          base.ranges.begin());
+      std::vector<size_t> expected(nb, nr);
+      for (size_t b = 0; b < nb; ++b) {
+        expected[b] = cfar.firstDetection(image.data() + b, nr, nb, first, c.min_intensity);
+      }
+      std::vector<size_t> got(nb, nr);
+      sonar::DetectorScratch scratch;  // reused, as the mapper does
+      for (int pass = 0; pass < 2; ++pass) {
+        for (const sonar::BeamReturn& r : detector.detect(base, nullptr, &scratch)) {
+          got[r.beam] = r.bin;
+          EXPECT_EQ(r.intensity, image[r.bin * nb + r.beam]) << "beam " << r.beam;
+        }
+      }
+      size_t found = 0;
+      for (size_t b = 0; b < nb; ++b) {
+        EXPECT_EQ(got[b], expected[b]) << "beam " << b;
+        found += expected[b] < nr;
+      }
+      EXPECT_GT(found, nb / 2);
+      EXPECT_EQ(expected[0], nr);
+      EXPECT_EQ(expected[nb / 2 + 1], nr);
+    }
+  }
+}

@@ -6,6 +6,7 @@
 #include <optional>
 #include <set>
 #include <stdexcept>
+#include <variant>
 
 #include <rosbag/bag.h>
 #include <rosbag/view.h>
@@ -21,6 +22,7 @@
 #include "hull_modelling/common/progress.h"
 #include "hull_modelling/common/trajectory.h"
 #include "hull_modelling/ros/sonar_conversions.h"
+#include "hull_modelling/ros/sonar_parameters.h"
 
 namespace hull_modelling {
 namespace tools {
@@ -45,28 +47,12 @@ void addSonarOptions(CLI::App& app, SonarOfflineOptions* o) {
   app.add_option("--world-frame", o->world_frame,
                  "frame of the map (default: the root of the sonar's tf tree; with --poses: "
                  "the poses' frame)");
-  sonar::DetectorConfig& d = o->mapper.detector;
-  app.add_option("--speckle-range-bins", d.speckle_range_bins, "median filter: range bins (odd)");
-  app.add_option("--speckle-beams", d.speckle_beams, "median filter: beams (odd)");
-  app.add_option("--cfar", o->cfar, "CFAR variant: ca, so, go or os")
-      ->check(CLI::IsMember({"ca", "so", "go", "os"}));
-  app.add_option("--cfar-pfa", d.cfar.false_alarm_rate, "CFAR false-alarm rate");
-  app.add_option("--cfar-training-length", d.cfar_training_length,
-                 "m, all training cells (0: --cfar-training-cells)");
-  app.add_option("--cfar-guard-length", d.cfar_guard_length,
-                 "m, all guard cells (0: --cfar-guard-cells)");
-  app.add_option("--cfar-training-cells", d.cfar.training_cells, "with a training length of 0");
-  app.add_option("--cfar-guard-cells", d.cfar.guard_cells, "with a guard length of 0");
-  app.add_option("--min-intensity", d.min_intensity, "8-bit scale; weaker detections are dropped");
-  app.add_option("--sonar-min-range", d.min_range, "m; nearer bins are not searched");
-  app.add_option("--window-beams", d.window_beams, "outlier window across beams (odd; 1: off)");
-  app.add_option("--window-tolerance", d.window_tolerance, "m from the window's median range");
-  app.add_option("--window-min-returns", d.window_min_returns, "returns a window needs");
-  app.add_option("--vertical-offset", d.vertical_offset, "m along the sonar's x (up)");
-  sonar::InspectionMapConfig& m = o->mapper.map;
-  app.add_option("--map-resolution", m.resolution, "m, voxel edge of the inspection map");
-  app.add_option("--map-min-points", m.min_points, "points a voxel needs (0: from the resolution)");
-  app.add_option("--cloud-resolution", m.cloud_resolution, "m, cell of the dense cloud's filter");
+  // The detector's and the map's, as the sonar_mapper node's parameters.
+  for (const conversions::SonarParameter& p : conversions::sonarParameters(&o->mapper, &o->cfar)) {
+    CLI::Option* option = std::visit(
+        [&](auto* field) { return app.add_option(p.option(), *field, p.help); }, p.field);
+    if (p.name == "cfar") option->check(CLI::IsMember({"ca", "so", "go", "os"}));
+  }
 }
 
 int runSonar(const SonarOfflineOptions& options) {

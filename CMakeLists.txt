@@ -13,6 +13,7 @@ add_compile_options(-Wall -Wextra)
 
 find_package(catkin REQUIRED COMPONENTS
   diagnostic_msgs
+  diagnostic_updater
   geometry_msgs
   message_generation
   nav_msgs
@@ -52,8 +53,8 @@ generate_messages(DEPENDENCIES geometry_msgs std_msgs)
 catkin_package(
   INCLUDE_DIRS include
   LIBRARIES hull_modelling_common hull_modelling_ros
-  CATKIN_DEPENDS diagnostic_msgs geometry_msgs message_runtime nav_msgs roscpp rosbag sensor_msgs
-    shape_msgs std_msgs std_srvs tf2_eigen tf2_msgs tf2_ros visualization_msgs
+  CATKIN_DEPENDS diagnostic_msgs diagnostic_updater geometry_msgs message_runtime nav_msgs roscpp
+    rosbag sensor_msgs shape_msgs std_msgs std_srvs tf2_eigen tf2_msgs tf2_ros visualization_msgs
   DEPENDS EIGEN3
 )
 
@@ -172,7 +173,7 @@ add_library(hull_modelling_ros
 )
 target_include_directories(hull_modelling_ros PUBLIC include)
 target_link_libraries(hull_modelling_ros PUBLIC hull_modelling_common hull_modelling_tsdf
-  hull_modelling_frames hull_modelling_sonar)
+  hull_modelling_frames hull_modelling_sonar PRIVATE hull_modelling_mesh)
 hull_modelling_use_ros(hull_modelling_ros PUBLIC)
 
 hull_modelling_add_test(test_ros_conversions ROS
@@ -582,6 +583,21 @@ if(TARGET test_sonar)
 endif()
 hull_modelling_add_benchmark(sonar SOURCES bench/bench_sonar.cpp
   LIBS hull_modelling_sonar hull_modelling_sim hull_modelling_mesh)
+hull_modelling_add_executable(sonar_mapper
+  SOURCES src/nodes/sonar_mapper_node.cpp
+  LIBS hull_modelling_sonar hull_modelling_ros)
+if(CATKIN_ENABLE_TESTING)
+  add_rostest_gtest(test_sonar_mapper_node test/integration/sonar_mapper.test
+    test/integration/test_sonar_mapper_node.cpp)
+  target_include_directories(test_sonar_mapper_node PRIVATE test)
+  target_compile_definitions(test_sonar_mapper_node PRIVATE
+    HULL_MODELLING_DATA_DIR="${HULL_MODELLING_DATA_DIR}")
+  target_include_directories(test_sonar_mapper_node SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
+  target_link_libraries(test_sonar_mapper_node hull_modelling_sim_ros hull_modelling_mesh
+    ${OCTOMAP_LIBRARIES})
+  hull_modelling_use_ros(test_sonar_mapper_node)
+  add_dependencies(test_sonar_mapper_node sonar_mapper)
+endif()
 # --- end of module: sonar
 
 # --- the replay of a simulated MAV bag through the nodes (README, "Replaying a bag")

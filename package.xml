@@ -29,6 +29,7 @@
   <depend>shape_msgs</depend>
   <depend>std_srvs</depend>
   <depend>diagnostic_msgs</depend>
+  <depend>diagnostic_updater</depend>
   <depend>eigen</depend>
   <depend>embree</depend>
   <depend>apriltag</depend>

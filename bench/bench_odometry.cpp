@@ -20,8 +20,6 @@
 // Usage: bench_odometry [SECONDS] [hull|tank|hull_waves|all] [SEED]; with
 // HULL_MODELLING_BENCH_TRAJECTORIES=DIR the estimates and the truths are written there as TUM.
 
-#include <time.h>
-
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>

@@ -22,8 +22,6 @@
 // Usage: bench_tsdf_icp [SECONDS [WORLD]]  (simulated survey length, default 60;
 // one world only: hull or tank)
 
-#include <time.h>
-
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -51,12 +49,6 @@
 using namespace hull_modelling;
 
 namespace {
-
-double threadSeconds() {
-  timespec t;
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
-  return t.tv_sec + 1e-9 * t.tv_nsec;
-}
 
 /// Median over the sweeps of the CPU time `with` spent more than `without`.
 double medianExtra(const std::vector<double>& with, const std::vector<double>& without) {
@@ -86,10 +78,10 @@ struct Pipeline {
   /// Fuses a sweep along odom_T_sensor(t); `odom_T_base` at its stamp is recorded.
   void fuse(const common::PointCloud& sweep, const tsdf::SensorPoseFunction& odom_T_sensor,
             const Eigen::Isometry3d& base_T_sensor) {
-    const double t0 = threadSeconds();
+    const double t0 = bench::threadSeconds();
     const tsdf::IcpIntegrationResult r = tsdf::integrateWithIcp(
         sweep, odom_T_sensor, use_icp ? &icp : nullptr, &correction, &integrator);
-    cpu_ms.push_back(1e3 * (threadSeconds() - t0));
+    cpu_ms.push_back(1e3 * (bench::threadSeconds() - t0));
     if (r.icp_run) {
       icp_ms.push_back(1e3 * r.icp.seconds);
       icp_iterations.push_back(r.icp.iterations);

@@ -37,7 +37,9 @@ takeoff_radius: 3.0      # m; integration also starts once the sensor is this fa
                          # from the take-off point: a bag recorded in flight (0: off)
 max_weight: 1000.0       # cap on a voxel's accumulated weight
 weight_min_range: 1.0    # m; weight 1 / max(range, this)^2
-weight_drop_off: true    # behind the surface the weight falls linearly to 0 at the band's end
+weight_drop_off: false   # true: behind the surface the weight falls linearly to 0 at the band's
+                         # end; with range noise that sets the surface a millimetre behind the
+                         # returns, and ICP against the map drifts after it (0.2 deg of tilt)
 normal_distance: true    # distance to the tangent plane of each return (normal from the sweep's
                          # grid) instead of along the ray: exact where a voxel sees rays on one
                          # side only, as at the border of a view, and a sharper model, with or

@@ -59,7 +59,10 @@ struct IntegratorConfig {
   /// more; the clip keeps the weight at most 1 / weight_min_range^2, m.
   float weight_min_range = 1.0f;
   /// Behind the surface the weight drops off linearly from one voxel behind it
-  /// (half the band at most) to zero at the end of the band.
+  /// (half the band at most) to zero at the end of the band. Off in forLidar():
+  /// with range noise spreading the returns across the surface, the lighter
+  /// samples behind it set the zero level up to a few millimetres behind the
+  /// returns, and ICP against the map, which pulls each sweep onto it, drifts.
   bool weight_drop_off = true;
   /// In an organized sweep (integrateSweep), the signed distance of a voxel is
   /// its distance to the plane through the point whose normal comes from the
@@ -94,14 +97,15 @@ struct IntegratorConfig {
   /// The configuration for organized LiDAR sweeps that the node and the offline
   /// tools start from, with or without ICP against the map: distances along the
   /// grid normals over each return's footprint, with a band of one voxel behind
-  /// the surface (bench_tsdf and bench_tsdf_icp: sharper and more complete than
-  /// distances along the rays, at every range, with true poses and along our
-  /// odometry with ICP).
+  /// the surface, without the weight drop-off (bench_tsdf and bench_tsdf_icp:
+  /// sharper and more complete than distances along the rays, at every range,
+  /// with true poses and along our odometry with ICP).
   static IntegratorConfig forLidar() {
     IntegratorConfig c;
     c.normal_distance = true;
     c.normal_footprint = true;
     c.behind_truncation_voxels = 1.0f;  // used by distances along a normal only
+    c.weight_drop_off = false;
     return c;
   }
 };

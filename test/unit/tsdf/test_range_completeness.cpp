@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <optional>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -14,6 +15,7 @@
 #include "hull_modelling/sim/lidar.h"
 #include "hull_modelling/sim/ray_caster.h"
 #include "hull_modelling/tsdf/deskew.h"
+#include "hull_modelling/tsdf/icp.h"
 #include "hull_modelling/tsdf/integrator.h"
 #include "hull_modelling/tsdf/layer.h"
 #include "hull_modelling/tsdf/mesher.h"
@@ -54,11 +56,14 @@ struct WallResult {
   size_t seen = 0;
   double mean_error = 0.0;  ///< of the mesh vertices within 0.5 m of the wall, m
   size_t vertices = 0;
+  /// Mean TSDF distance (along its gradient) at the seen points of the true wall,
+  /// m: positive where the map's surface lies behind the wall.
+  double mean_signed = 0.0;
 };
 
 // One second of flight (10 sweeps) along the wall's face, 1 m sideways and
 // 0.5 m up, mapped at 0.10 m as offline_model --poses maps.
-WallResult mapWall(double distance, double incidence, bool footprint) {
+WallResult mapWall(double distance, double incidence, bool footprint, bool drop_off = false) {
   const sim::World world = wallWorld(distance, incidence);
   sim::RayCaster caster(world);
   caster.setState(Eigen::Isometry3d::Identity(), -1e3);
@@ -71,6 +76,7 @@ WallResult mapWall(double distance, double incidence, bool footprint) {
   tsdf::IntegratorConfig config = tsdf::IntegratorConfig::forLidar();
   config.height_threshold = -std::numeric_limits<float>::infinity();
   config.normal_footprint = footprint;
+  config.weight_drop_off = drop_off;
   tsdf::TsdfLayer layer(0.10f, 16);
   tsdf::TsdfIntegrator integrator(&layer, config);
   mesh::SeenSurface seen(world.structure.mesh, 0.05f, 0.05f);
@@ -99,11 +105,20 @@ WallResult mapWall(double distance, double incidence, bool footprint) {
     ++out.vertices;
   }
   if (out.vertices > 0) out.mean_error /= static_cast<double>(out.vertices);
+  size_t sampled = 0;
+  for (const mesh::SurfaceSample& x : samples) {
+    if (!std::isfinite(x.range)) continue;
+    const std::optional<tsdf::DistanceSample> d = tsdf::sampleDistance(layer, x.point, 1e-4f);
+    if (!d || !(d->gradient.norm() > 0.5f)) continue;
+    out.mean_signed += d->distance / d->gradient.norm();
+    ++sampled;
+  }
+  if (sampled > 0) out.mean_signed /= static_cast<double>(sampled);
   std::printf(
       "wall at %.0f m, incidence %.0f deg, footprint %d: %zu seen samples, %.4f "
-      "within a voxel of the mesh; %zu vertices, mean error %.4f m\n",
+      "within a voxel of the mesh; %zu vertices, mean error %.4f m; surface offset %.5f m\n",
       distance, incidence * 180.0 / M_PI, footprint, out.seen, out.completeness, out.vertices,
-      out.mean_error);
+      out.mean_error, out.mean_signed);
   return out;
 }
 
@@ -131,4 +146,20 @@ TEST(TsdfRangeCompleteness, WithoutFootprintsFarReturnsLeaveGaps) {
   EXPECT_LT(without.completeness, 0.95);
   EXPECT_GE(with.completeness, 0.99);
   EXPECT_LT(with.mean_error, without.mean_error);
+}
+
+TEST(TsdfRangeCompleteness, TheSurfaceLiesOnTheReturnsNotBehindThem) {
+  // ICP against the map moves each sweep onto the map's surface; a surface a
+  // few millimetres behind the returns would pull every sweep back along its
+  // rays, and the map after it (the tilt of a whole survey drifted by 0.2 deg
+  // so). Weights that fall off behind the surface while range noise spreads
+  // the returns across it make that offset.
+  for (double distance : {10.0, 20.0}) {
+    for (double incidence : {0.0, 70.0 * M_PI / 180.0}) {
+      SCOPED_TRACE(testing::Message() << distance << " m, incidence " << incidence << " rad");
+      EXPECT_LT(std::abs(mapWall(distance, incidence, true).mean_signed), 0.0003);
+    }
+  }
+  // With the weights falling off behind the surface: 0.8 mm behind at 10 m.
+  EXPECT_GT(mapWall(10.0, 0.0, true, true).mean_signed, 0.0006);
 }

@@ -44,6 +44,9 @@ using namespace hull_modelling;
 
 namespace {
 
+// The naive baseline's global threshold: our detector's intensity gate.
+const float kNaiveThreshold = sonar::DetectorConfig().min_intensity;
+
 // Shares of points within 0.05 and 0.20 m of the wall x = d.
 std::pair<double, double> precision(const std::vector<Eigen::Vector3f>& points, double d) {
   size_t a = 0, b = 0;
@@ -97,7 +100,7 @@ bool runCase(const std::string& name, int beams, int bins, sim::SonarDtype dtype
     const std::vector<float> v = sonar::decodeIntensities(ping);
     for (size_t r = 0; r < ping.ranges.size(); ++r) {
       for (size_t b = 0; b < ping.beam_count; ++b) {
-        if (v[r * ping.beam_count + b] <= 80.0f) continue;
+        if (v[r * ping.beam_count + b] <= kNaiveThreshold) continue;
         naive.push_back(t * (ping.beam_directions[b] * ping.ranges[r]));
       }
     }
@@ -219,7 +222,7 @@ bool runSurvey(const char* world, uint32_t seed, double duration) {
     std::vector<Eigen::Vector3f> pts;
     for (size_t b = 0; b < ping.beam_count; ++b) {
       for (size_t k = 0; k < ping.ranges.size(); ++k) {
-        if (ping.ranges[k] < 0.3f || v[k * ping.beam_count + b] <= 80.0f) continue;
+        if (ping.ranges[k] < 0.3f || v[k * ping.beam_count + b] <= kNaiveThreshold) continue;
         pts.push_back((hull_T_sonar * (ping.beam_directions[b] * ping.ranges[k]).cast<double>())
                           .cast<float>());
       }

@@ -39,7 +39,7 @@ cfar_guard_length: 0.2   # m, all guard cells; 0: cfar_guard_cells as they are
 cfar_training_cells: 40  # with cfar_training_length 0 (even, >= 2)
 cfar_guard_cells: 10     # with cfar_guard_length 0 (even)
 cfar_os_rank: 0.75       # os: the order statistic used, as a fraction of the training cells
-min_intensity: 80.0      # 8-bit scale; weaker detections are dropped
+min_intensity: 100.0     # 8-bit scale; weaker detections are dropped
 sonar_min_range: 0.3     # m; nearer bins (the near-field ringing) are not searched
 vertical_offset: 0.0     # m added along the sonar's x (up) to each return on the zero-elevation plane
 

@@ -42,7 +42,11 @@ struct DetectorConfig {
   /// m, all guard cells; 0.2 m: 10 cells of 2 cm.
   float cfar_guard_length = 0.2f;
   /// A detection also needs this intensity (8-bit scale, decodeIntensities).
-  float min_intensity = 80.0f;
+  /// 100: the weak echoes it drops come from surfaces seen obliquely, whose
+  /// placement on the zero-elevation plane is the worst (bench_sonar: voxel
+  /// precision 0.96 / 0.95 against 0.946 / 0.938 at 80, completeness 0.91 at
+  /// both); the real Oculus pings' surface echoes rise well above it.
+  float min_intensity = 100.0f;
   /// m; nearer bins (the near-field ringing) are not searched.
   float min_range = 0.3f;
   /// Outlier window: beams in it (odd, centred on the beam; 1: off), the

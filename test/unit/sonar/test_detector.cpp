@@ -178,7 +178,7 @@ TEST(SonarOculus, RealPingsGiveOneReturnPerBeamAtTheSurface) {
     const std::vector<sonar::BeamReturn> returns = detector.detect(o.ping);
     EXPECT_GE(returns.size(), 245u) << "ping " << o.ping_id;
     // Against the first bin above 100 of each beam (a rising edge a few
-    // centimetres long: the detector, gated at 80, may lead it a little).
+    // centimetres long: the despeckled image crosses it a little off).
     size_t within_5cm = 0, within_10cm = 0;
     std::vector<float> ranges;
     for (const sonar::BeamReturn& r : returns) {

@@ -7,8 +7,9 @@
 // The rate is the median over 7 batches of 100 pings, in the thread's CPU
 // time. Also reported: the share of the points within 0.05 m and 0.20 m of the
 // wall, ours and the naive baseline's.
-// Accuracy on simulated 60 s AUV surveys (the hull, seeds 1 and 2; the tank world
-// has no water), along the true poses in `hull`:
+// Accuracy on simulated 60 s AUV surveys (the hull, seeds 1 and 2, 1 m off its
+// starboard side; the storage tank, flooded to 16 m, seed 1, circling 1 m inside
+// its wall), along the true poses in `hull`:
 //   targets: of our returns, 90 % within 0.05 m of the true surface where it is
 //            square to the sonar's zero-elevation plane (its normal within 6
 //            degrees of that plane) and 95 % within 0.20 m overall; of the
@@ -261,8 +262,9 @@ int main(int argc, char** argv) {
   const double duration = argc > 1 ? std::atof(argv[1]) : 60.0;
   bool met = runCase("uint8_256x700", 256, 700, sim::SonarDtype::kUint8, 2000.0);
   met = runCase("float32_512x1000", 512, 1000, sim::SonarDtype::kFloat32, 500.0) && met;
-  // The tank world has no water for the AUV: two seeds of the hull.
+  // Two seeds of the hull, one of the flooded tank's inner wall.
   met = runSurvey("hull", 1, duration) && met;
   met = runSurvey("hull", 2, duration) && met;
+  met = runSurvey("tank", 1, duration) && met;
   return met ? 0 : 1;
 }

@@ -213,7 +213,9 @@ JsonObject parametersJson(const sim::SurveyConfig& c) {
       .add("marker_id", c.tank.marker_id)
       .add("marker_size", c.tank.marker_size)
       .add("marker_azimuth", c.tank.marker_azimuth)
-      .add("marker_height", c.tank.marker_height);
+      .add("marker_height", c.tank.marker_height)
+      .add("fill_level", c.tank.fill_level)
+      .add("auv_fill_level", c.tank.auv_fill_level);
   JsonObject motion;
   motion.add("tide_amplitude", c.motion.tide_amplitude)
       .add("tide_period", c.motion.tide_period)
@@ -310,7 +312,9 @@ void writeGroundTruth(const sim::SurveyConfig& config, const sim::World& world,
       .add("base_link_T_os_sensor", poseJson(config.mav_T_lidar))
       .add("base_link_T_camera_optical", poseJson(config.mav_T_camera))
       .add("camera", intrinsicsJson(config.mav_camera));
-  if (world.has_water) auv.add("earth_T_odom", odomFrame("auv"));
+  sim::SurveyConfig auv_config = config;
+  auv_config.scenario = "auv";
+  if (sim::makeWorld(auv_config).has_water) auv.add("earth_T_odom", odomFrame("auv"));
   auv.add("base_link_T_sonar", poseJson(config.auv_T_sonar))
       .add("base_link_T_camera_optical", poseJson(config.auvTCamera()))
       .add("camera", intrinsicsJson(config.auv_camera));

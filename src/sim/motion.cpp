@@ -192,14 +192,41 @@ WaypointTrajectory mavMission(const World& world, const HullWorldConfig& hull,
 }
 
 WaypointTrajectory auvMission(const World& world, const HullWorldConfig& hull,
-                              const MissionConfig& m, double start_time) {
+                              const TankWorldConfig& tank, const MissionConfig& m,
+                              double start_time) {
   if (!world.has_water) {
     throw std::invalid_argument("the " + world.name + " world has no water for the AUV");
+  }
+  for (double depth : m.depths) {
+    if (!(depth > 0)) throw std::invalid_argument("the AUV's depths must be below the water");
   }
   WaypointTrajectory::Limits limits;
   limits.max_speed = m.auv_max_speed;
   limits.max_yaw_rate = 0.2;
   std::vector<Waypoint> w;
+  if (world.name == "tank") {
+    // Circles inside the tank, the body facing the wall (yaw along the radius):
+    // chords of about 2 m, which cut 4 cm into the standoff at most, on a
+    // circle `auv_standoff` inside the wall's flats.
+    const double wall = tank.radius * std::cos(M_PI / tank.segments);
+    const double r = wall - m.auv_standoff;
+    if (!(r > 0)) throw std::invalid_argument("the AUV's standoff exceeds the tank's radius");
+    const Eigen::Vector2d c = world.water_centre;
+    const int steps = std::max(8, static_cast<int>(std::ceil(2.0 * M_PI * r / 2.0)));
+    for (size_t k = 0; k < m.depths.size(); ++k) {
+      const double z = world.water_level - m.depths[k];
+      if (z < 0.5) throw std::invalid_argument("the AUV's depths reach the tank's floor");
+      const double turn = k % 2 == 0 ? 1.0 : -1.0;
+      // Each circle starts where the last ended: the depth changes straight down the wall.
+      for (int i = 0; i <= steps; ++i) {
+        const double phi = turn * 2.0 * M_PI * i / steps;
+        w.push_back(Waypoint{{c.x() + r * std::cos(phi), c.y() + r * std::sin(phi), z},
+                             wrapAngle(phi),
+                             i == 0 ? 1.0 : 0.0});
+      }
+    }
+    return WaypointTrajectory(w, limits, start_time);
+  }
   // Follow the shell at a constant distance: waypoints every 4 m along the
   // middle 70 % of the length, where the sides are nearly parallel.
   const double span = 0.35 * hull.length;

@@ -128,13 +128,16 @@ RayHit RayCaster::cast(const Eigen::Vector3d& origin, const Eigen::Vector3d& dir
   double best = t_max;
   if (world_.has_water && water == WaterMode::kStop && std::abs(direction.z()) > 1e-12) {
     const double t = (water_level_ - origin.z()) / direction.z();
-    if (t > t_min && t < best) {
+    const Eigen::Vector3d p = origin + t * direction;
+    const bool inside = world_.water_radius <= 0 ||
+                        (p.head<2>() - world_.water_centre).norm() <= world_.water_radius;
+    if (t > t_min && t < best && inside) {
       best = t;
       out.hit = true;
       out.distance = t;
       out.material = Material::kWater;
       out.normal = Eigen::Vector3d(0, 0, direction.z() < 0 ? 1 : -1);
-      out.point = origin + t * direction;
+      out.point = p;
       out.local_point = out.point;
       out.on_structure = false;
     }

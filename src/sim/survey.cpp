@@ -44,7 +44,12 @@ Eigen::Isometry3d SurveyConfig::auvTCamera() const {
 
 World makeWorld(const SurveyConfig& config) {
   if (config.world == "hull") return makeHullWorld(config.hull);
-  if (config.world == "tank") return makeTankWorld(config.tank);
+  if (config.world == "tank") {
+    // The AUV's tank is flooded, everyone else's has `fill_level` (dry by default).
+    TankWorldConfig tank = config.tank;
+    if (config.scenario == "auv") tank.fill_level = tank.auv_fill_level;
+    return makeTankWorld(tank);
+  }
   throw std::invalid_argument("unknown world '" + config.world + "' (expected hull or tank)");
 }
 
@@ -58,7 +63,7 @@ SurveySimulator::SurveySimulator(const SurveyConfig& config) : config_(config) {
   if (config.scenario == "mav") {
     trajectory_ = mavMission(world_, config.hull, config.tank, config.mission, mission_start);
   } else if (config.scenario == "auv") {
-    trajectory_ = auvMission(world_, config.hull, config.mission, mission_start);
+    trajectory_ = auvMission(world_, config.hull, config.tank, config.mission, mission_start);
   } else {
     throw std::invalid_argument("unknown scenario '" + config.scenario + "' (expected mav or auv)");
   }

@@ -5,6 +5,7 @@
 #include <functional>
 #include <limits>
 #include <random>
+#include <stdexcept>
 
 namespace hull_modelling {
 namespace sim {
@@ -408,7 +409,17 @@ World makeHullWorld(const HullWorldConfig& c) {
 World makeTankWorld(const TankWorldConfig& c) {
   World world;
   world.name = "tank";
-  world.has_water = false;
+  if (!(c.fill_level >= 0.0) || c.fill_level > c.height) {
+    throw std::invalid_argument("the tank's fill level must be between 0 and its height");
+  }
+  // Flooded: the water ends at the wall's flats (the inner circle of its polygon),
+  // so that it never pokes out between two of its vertices.
+  world.has_water = c.fill_level > 0.0;
+  if (world.has_water) {
+    world.water_level = c.fill_level;
+    world.water_radius = c.radius * std::cos(M_PI / c.segments);
+    world.water_centre = Eigen::Vector2d::Zero();
+  }
   WorldPart& tank = world.structure;
   MeshBuilder b(&tank);
   const double R = c.radius, H = c.height;
@@ -499,7 +510,7 @@ World makeTankWorld(const TankWorldConfig& c) {
 }
 
 Eigen::Isometry3d earthTHull(const World& world, const VesselMotionConfig& m, double t) {
-  if (!world.has_water) return world.earth_T_hull;
+  if (!world.has_water || world.water_radius > 0) return world.earth_T_hull;
   const double tt = t + m.phase;
   const double heave = m.tide_amplitude * std::sin(2 * M_PI * tt / m.tide_period) +
                        m.heave_amplitude * std::sin(2 * M_PI * tt / m.heave_period);
@@ -516,6 +527,7 @@ Eigen::Isometry3d earthTHull(const World& world, const VesselMotionConfig& m, do
 
 double waterLevel(const World& world, const VesselMotionConfig& m, double t) {
   if (!world.has_water) return -std::numeric_limits<double>::infinity();
+  if (world.water_radius > 0) return world.water_level;
   return world.water_level + m.tide_amplitude * std::sin(2 * M_PI * (t + m.phase) / m.tide_period);
 }
 

@@ -51,9 +51,7 @@ int main(int argc, char** argv) {
   try {
     std::vector<std::string> scenarios = {scenario};
     if (scenario == "all") {
-      scenarios = {"mav"};
-      if (config.world == "hull") scenarios.push_back("auv");
-      scenarios.push_back("leica");
+      scenarios = {"mav", "auv", "leica"};
     }
     for (const std::string& s : scenarios) {
       config.scenario = s;

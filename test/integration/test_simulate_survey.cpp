@@ -143,12 +143,33 @@ TEST(SimulateSurvey, ToolRejectsBadArgumentsWithANonZeroExit) {
   EXPECT_NE(run("--world moon --out " + dir.path()), 0);
   EXPECT_NE(run("--world hull"), 0);  // no --out
   EXPECT_NE(run("--world hull --duration -3 --out " + dir.path()), 0);
-  EXPECT_NE(run("--world tank --scenario auv --out " + dir.path()), 0);  // no water
+  EXPECT_NE(run("--world tank --scenario boat --out " + dir.path()), 0);
   EXPECT_EQ(run("--world tank --scenario mav --duration 0.3 --rows 8 --columns 512 "
                 "--cloud-spacing 2 --quiet --out " +
                 dir.path()),
             0);
   EXPECT_TRUE(test::fileExists(dir.file("mav.bag")));
+}
+
+// The AUV surveys the flooded tank from inside; the ground truth of a dry (MAV)
+// run already has the AUV's odometry frame.
+TEST(SimulateSurvey, ToolSurveysTheFloodedTankWithTheAuv) {
+  TempDir dir;
+  ASSERT_EQ(run("--world tank --scenario auv --duration 0.5 --auv-camera-rate 0 "
+                "--cloud-spacing 2 --quiet --out " +
+                dir.path()),
+            0);
+  EXPECT_TRUE(test::fileExists(dir.file("auv.bag")));
+  EXPECT_TRUE(test::fileExists(dir.file("ground_truth/auv.tum")));
+  TempDir mav;
+  ASSERT_EQ(run("--world tank --scenario mav --duration 0.2 --rows 8 --columns 512 "
+                "--cloud-spacing 2 --quiet --out " +
+                mav.path()),
+            0);
+  const std::string extrinsics = readText(mav.file("ground_truth/extrinsics.json"));
+  const size_t auv = extrinsics.find("\"auv\"");
+  ASSERT_NE(auv, std::string::npos) << extrinsics;
+  EXPECT_NE(extrinsics.find("earth_T_odom", auv), std::string::npos) << extrinsics;
 }
 
 TEST(SimulateSurvey, CalmStopsTheWavesButNotTheTide) {

@@ -85,10 +85,15 @@ Waypoint markerLook(const World& world, const MissionConfig& mission, const Eige
 WaypointTrajectory mavMission(const World& world, const HullWorldConfig& hull,
                               const TankWorldConfig& tank, const MissionConfig& mission,
                               double start_time);
-/// The AUV's mission in `earth`: passes along the submerged starboard side at a
-/// constant distance from the shell. Throws std::invalid_argument without water.
+/// The AUV's mission in `earth`: on the ship, passes along the submerged
+/// starboard side at a constant distance from the shell; in a flooded tank,
+/// circles along the inner wall at the standoff (its flats, see makeTankWorld),
+/// facing it, once round at each depth, alternately anticlockwise and clockwise.
+/// Throws std::invalid_argument without water, or when the depths leave the water
+/// or, in the tank, reach its floor.
 WaypointTrajectory auvMission(const World& world, const HullWorldConfig& hull,
-                              const MissionConfig& mission, double start_time);
+                              const TankWorldConfig& tank, const MissionConfig& mission,
+                              double start_time);
 
 /// Drift of a robot's odometry: odom_T_base as reported = drift(t) * odom_T_base
 /// as true, where drift is a random walk in x, y, z and yaw. Deterministic for a seed.

@@ -25,7 +25,7 @@ struct RayHit {
 /// What the water surface does to a ray that reaches it.
 enum class WaterMode {
   kIgnore,  ///< rays pass through (the surface does not exist)
-  kStop,    ///< the ray ends there: reported as a hit of Material::kWater
+  kStop,    ///< the ray ends there (within World::water_radius): a hit of Material::kWater
 };
 
 /// Casts rays given in the `earth` frame against the structure, placed by

@@ -72,7 +72,8 @@ struct SurveyConfig {
   static Eigen::Isometry3d sonarMount(const Eigen::Vector3d& position);
 };
 
-/// The world a configuration names. Throws std::invalid_argument for an unknown one.
+/// The world a configuration names: for the AUV scenario the tank is flooded
+/// to TankWorldConfig::auv_fill_level. Throws std::invalid_argument for an unknown one.
 World makeWorld(const SurveyConfig& config);
 
 /// Receives the survey's data in time order. Stamps are absolute seconds.

@@ -63,6 +63,12 @@ struct World {
   Eigen::Isometry3d earth_T_hull = Eigen::Isometry3d::Identity();
   bool has_water = false;
   double water_level = 0.0;  ///< still-water height in `earth` (before the tide)
+  /// Water confined to the vertical cylinder of this radius (m) about
+  /// `water_centre` (x, y in `earth`), such as a flooded tank's interior; 0: the
+  /// water surface extends everywhere. Confined water has no tide, and the
+  /// structure around it does not float.
+  double water_radius = 0.0;
+  Eigen::Vector2d water_centre = Eigen::Vector2d::Zero();
   /// Bounding box of the structure in `hull`.
   Eigen::AlignedBox3d structure_box;
   /// Hull world: the quay across the basin, this far (m) from the starboard side,
@@ -97,6 +103,13 @@ struct TankWorldConfig {
   double marker_size = 0.4;      ///< m, side of the black square
   double marker_azimuth = 0.35;  ///< angle around the tank axis, rad (near the take-off)
   double marker_height = 1.5;    ///< above the ground, m
+  /// Water inside the tank up to this height above the ground, m; 0 leaves the
+  /// tank dry. The water ends at the inner side of the wall: nothing outside the
+  /// tank sees it.
+  double fill_level = 0.0;
+  /// The fill level of the AUV scenario's tank (makeWorld), m; the other
+  /// scenarios' tank has `fill_level`.
+  double auv_fill_level = 16.0;
 };
 
 World makeHullWorld(const HullWorldConfig& config = HullWorldConfig());
@@ -121,7 +134,8 @@ struct VesselMotionConfig {
   void stopWaves() { heave_amplitude = roll_amplitude = pitch_amplitude = 0.0; }
 };
 
-/// Pose of `hull` in `earth` at time t (s). A world without water never moves.
+/// Pose of `hull` in `earth` at time t (s). A world without water, or with
+/// confined water only (World::water_radius), never moves.
 Eigen::Isometry3d earthTHull(const World& world, const VesselMotionConfig& motion, double t);
 /// Height of the water surface in `earth` at time t (still water plus tide).
 double waterLevel(const World& world, const VesselMotionConfig& motion, double t);

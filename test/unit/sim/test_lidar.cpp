@@ -111,6 +111,66 @@ TEST(Lidar, RangesToACylinderMatchTheAnalyticRanges) {
   EXPECT_GT(checked, 50u);
 }
 
+// The flooded tank's water is inside the wall: from wherever the MAV flies
+// outside (its circles 8 m off the wall, above the roof), every sweep is the
+// dry tank's, bit for bit; inside, above the water, the surface swallows the
+// beams that reach it. (The sensor stays off the azimuths of the wall's vertex
+// columns: a ray aimed exactly along a seam of the mesh can slip through it.)
+TEST(Lidar, TheFloodedTankLooksDryFromOutside) {
+  TankWorldConfig dry_config, wet_config;
+  wet_config.fill_level = 16.0;
+  const World dry = makeTankWorld(dry_config), wet = makeTankWorld(wet_config);
+  ASSERT_TRUE(wet.has_water);
+  RayCaster dry_caster(dry), wet_caster(wet);
+  const LidarConfig c;
+  LidarSimulator dry_lidar(dry_caster, c), wet_lidar(wet_caster, c);
+  auto sweeps = [&](const Eigen::Vector3d& o, double yaw, uint32_t seed) {
+    Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+    pose.translation() = o;
+    pose.rotate(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) *
+                Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitY()));  // pitched down
+    const auto f = [&](double) { return pose; };
+    return std::make_pair(dry_lidar.sweep(0.0, f, seed), wet_lidar.sweep(0.0, f, seed));
+  };
+  uint32_t seed = 1;
+  for (const double z : {2.0, 7.0, 17.0, 24.0}) {
+    for (const double phi : {0.1, 2.0, 4.0}) {
+      const Eigen::Vector3d o(23.0 * std::cos(phi), 23.0 * std::sin(phi), z);
+      const auto [a, b] = sweeps(o, phi + M_PI, seed++);
+      size_t valid = 0;
+      for (size_t i = 0; i < a.size(); ++i) {
+        ASSERT_EQ(a.isValid(i), b.isValid(i)) << z << " " << phi << " " << i;
+        if (!a.isValid(i)) continue;
+        ASSERT_EQ(a.points[i], b.points[i]);
+        ++valid;
+      }
+      EXPECT_GT(valid, 10000u) << z << " " << phi;
+    }
+  }
+  // Inside, 2 m above the water, pitched down: the dry tank's floor and lower
+  // wall are gone, lost at the surface.
+  const auto [a, b] = sweeps(Eigen::Vector3d(0.0, 0.0, 18.0), 0.0, 99);
+  size_t lost = 0, below = 0, above = 0, kept = 0;
+  for (size_t i = 0; i < a.size(); ++i) {
+    if (!a.isValid(i)) continue;
+    const double z =
+        18.0 + (Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitY()) * a.points[i].cast<double>()).z();
+    // Beams that end on the wall within a few mm below the surface cross it
+    // between the wall's flats and its vertices, where the water disc ends.
+    if (z < 15.95) {
+      ++below;
+      lost += !b.isValid(i);
+    } else if (z > 16.05) {
+      ++above;
+      kept += b.isValid(i) && b.points[i] == a.points[i];
+    }
+  }
+  EXPECT_GT(below, 1000u);
+  EXPECT_EQ(lost, below);
+  EXPECT_GT(above, 1000u);
+  EXPECT_EQ(kept, above);
+}
+
 TEST(Lidar, EachColumnIsMeasuredFromThePoseAtItsFiringTime) {
   const World w = wallWorld();
   RayCaster caster(w);

@@ -73,14 +73,60 @@ TEST(Missions, AuvFollowsTheSubmergedShellAtItsStandoff) {
   HullWorldConfig hull;
   const World world = makeHullWorld(hull);
   MissionConfig mission;
-  const WaypointTrajectory t = auvMission(world, hull, mission, 0.0);
+  const TankWorldConfig tank;
+  const WaypointTrajectory t = auvMission(world, hull, tank, mission, 0.0);
   for (double s = 0; s < t.endTime(); s += 1.0) {
     const Eigen::Vector3d p = t.state(s).pose.translation();
     EXPECT_LT(p.z(), -1.0);
     const double gap = -hullHalfBreadth(hull, p.x(), p.z()) - p.y();
     EXPECT_NEAR(gap, mission.auv_standoff, 0.1);
   }
-  EXPECT_THROW(auvMission(makeTankWorld(), hull, mission, 0.0), std::invalid_argument);
+  // A dry tank has no water for it.
+  EXPECT_THROW(auvMission(makeTankWorld(tank), hull, tank, mission, 0.0), std::invalid_argument);
+}
+
+// In the flooded tank the AUV circles once round at each depth, 1 m inside the
+// wall's flats (15 cos(1 deg) = 14.998 m from the axis), facing the wall, and
+// changes depth straight down it.
+TEST(Missions, AuvCirclesInsideTheFloodedTankAtItsStandoff) {
+  TankWorldConfig tank;
+  tank.fill_level = 16.0;
+  const World world = makeTankWorld(tank);
+  const MissionConfig mission;
+  const WaypointTrajectory t = auvMission(world, HullWorldConfig(), tank, mission, 0.0);
+  const double flats = 15.0 * std::cos(M_PI / 180.0);
+  double turned = 0.0, last_azimuth = 0.0;
+  size_t shallow = 0, deep = 0;
+  for (double s = 0; s <= t.endTime(); s += 0.5) {
+    const BodyState b = t.state(s);
+    const Eigen::Vector3d p = b.pose.translation();
+    const double radius = p.head<2>().norm(), azimuth = std::atan2(p.y(), p.x());
+    // 2 m chords cut at most r (1 - cos(pi / 44)) = 3.6 cm into the standoff.
+    EXPECT_LE(flats - radius, mission.auv_standoff + 0.04) << s;
+    EXPECT_GE(flats - radius, mission.auv_standoff - 1e-9) << s;
+    // Facing out along the radius, towards the wall.
+    const Eigen::Vector3d forward = b.pose.linear().col(0);
+    EXPECT_GT(forward.head<2>().dot(p.head<2>() / radius), std::cos(0.08)) << s;
+    EXPECT_NEAR(forward.z(), 0.0, 1e-12);
+    // Between the depths, 1.5 and 3 m below the water at 16 m.
+    EXPECT_GE(p.z(), 16.0 - 3.0 - 1e-9);
+    EXPECT_LE(p.z(), 16.0 - 1.5 + 1e-9);
+    shallow += std::abs(p.z() - 14.5) < 1e-9;
+    deep += std::abs(p.z() - 13.0) < 1e-9;
+    if (s > 0) turned += std::abs(std::remainder(azimuth - last_azimuth, 2.0 * M_PI));
+    last_azimuth = azimuth;
+  }
+  // Once round at each depth, at a walking pace.
+  EXPECT_NEAR(turned, 4.0 * M_PI, 0.05);
+  EXPECT_GT(shallow, 400u);
+  EXPECT_GT(deep, 400u);
+  EXPECT_LT(t.endTime(), 900.0);
+  // Depths that leave the water or reach the floor are refused.
+  MissionConfig bad = mission;
+  bad.depths = {1.5, 15.8};
+  EXPECT_THROW(auvMission(world, HullWorldConfig(), tank, bad, 0.0), std::invalid_argument);
+  bad.depths = {-1.0};
+  EXPECT_THROW(auvMission(world, HullWorldConfig(), tank, bad, 0.0), std::invalid_argument);
 }
 
 TEST(Drift, StartsAtIdentityGrowsAndRepeatsForASeed) {

@@ -6,6 +6,7 @@
 
 #include "hull_modelling/sim/ray_caster.h"
 #include "hull_modelling/sim/sonar.h"
+#include "hull_modelling/sim/survey.h"
 #include "hull_modelling/sim/world.h"
 
 #include "hull_modelling/sim/basic_worlds.h"
@@ -234,6 +235,55 @@ TEST(SonarWall, HullSideSeenFromTheAuv) {
     ++checked;
   }
   EXPECT_GT(checked, 100);
+}
+
+// Inside the flooded tank, along the AUV's mission: the base 1 m inside the
+// wall's flats facing it, the sonar 0.45 m ahead of the base, so the centre beam
+// meets the wall (seen from inside) at 0.55 m plus what the 2 m chords of the
+// circle cut off (3.6 cm at most), and every beam within 60 degrees meets the
+// wall at the sonar's height; the echoes lead at the true ranges.
+TEST(SonarWall, InnerWallOfTheFloodedTankAlongTheMission) {
+  SurveyConfig survey;
+  survey.world = "tank";
+  survey.scenario = "auv";
+  const World w = makeWorld(survey);
+  ASSERT_TRUE(w.has_water);
+  survey.scenario = "mav";
+  EXPECT_FALSE(makeWorld(survey).has_water);  // the MAV's tank stays dry
+  RayCaster caster(w);
+  const SonarConfig c = cleanConfig();
+  const SonarSimulator sonar(caster, c);
+  const WaypointTrajectory t = auvMission(w, survey.hull, survey.tank, survey.mission, 0.0);
+  const double flats = w.water_radius;
+  const double expected = survey.mission.auv_standoff - survey.auv_T_sonar.translation().x();
+  ASSERT_NEAR(expected, 0.55, 1e-12);
+  int pings = 0;
+  for (double s = 0.0; s < t.endTime(); s += 37.0, ++pings) {
+    const Eigen::Isometry3d earth_T_sonar = t.state(s).pose * survey.auv_T_sonar;
+    const SonarPing p = sonar.ping(earth_T_sonar, 11 + pings);
+    size_t centre = 0;
+    for (size_t b = 0; b < p.beam_count; ++b) {
+      if (std::abs(p.azimuths[b]) < std::abs(p.azimuths[centre])) centre = b;
+    }
+    EXPECT_GE(p.true_range[centre], expected - 1e-3) << s;
+    EXPECT_LE(p.true_range[centre], expected + 0.04) << s;
+    int checked = 0;
+    for (size_t b = 0; b < p.beam_count; ++b) {
+      if (std::abs(p.azimuths[b]) > 60.0 * M_PI / 180.0) continue;
+      ASSERT_TRUE(std::isfinite(p.true_range[b])) << s << " beam " << b;
+      const Eigen::Vector3d q = earth_T_sonar * p.true_point[b].cast<double>();
+      EXPECT_GE(q.head<2>().norm(), flats - 1e-3) << s << " beam " << b;
+      EXPECT_LE(q.head<2>().norm(), 15.0 + 1e-3) << s << " beam " << b;
+      EXPECT_NEAR(q.z(), earth_T_sonar.translation().z(), 1e-3);
+      if (std::abs(p.azimuths[b]) > 40.0 * M_PI / 180.0) continue;
+      const int first = firstAbove(p, b, 0.5f, 0.3);
+      ASSERT_GE(first, 0) << s << " beam " << b;
+      EXPECT_NEAR(p.ranges[first], p.true_first_range[b], binWidth(c)) << s << " beam " << b;
+      ++checked;
+    }
+    EXPECT_GT(checked, 100) << s;
+  }
+  EXPECT_GE(pings, 15);
 }
 
 TEST(SonarOpenWater, OnlyTheNoiseFloor) {

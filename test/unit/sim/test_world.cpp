@@ -1,4 +1,5 @@
 #include <cmath>
+#include <stdexcept>
 
 #include <gtest/gtest.h>
 
@@ -102,6 +103,53 @@ TEST(TankWorld, WallAtTheRadius) {
   const double chord_sag = config.radius * (1 - std::cos(M_PI / config.segments));
   EXPECT_NEAR(h.distance, 30 - std::sqrt(15.0 * 15.0 - 0.09), chord_sag + 1e-3);
   EXPECT_NEAR(w.earth_T_hull.translation().norm(), std::hypot(15.02, 1.5), 1e-9);
+}
+
+// The flooded tank: water up to 16 m inside the wall's flats (15 cos(1 deg)),
+// which stands still (no tide) as does the tank; the wall seen from inside.
+TEST(TankWorld, FloodedInsideOnly) {
+  TankWorldConfig config;
+  config.fill_level = 16.0;
+  const World w = makeTankWorld(config);
+  EXPECT_TRUE(w.has_water);
+  EXPECT_EQ(w.water_level, 16.0);
+  EXPECT_NEAR(w.water_radius, 15.0 * std::cos(M_PI / 180.0), 1e-12);
+  const VesselMotionConfig motion;
+  EXPECT_TRUE(earthTHull(w, motion, 900.0).isApprox(w.earth_T_hull, 1e-12));
+  EXPECT_EQ(waterLevel(w, motion, 900.0), 16.0);
+  RayCaster caster(w);
+  // Inside, 10 m up: the surface 6 m above, the wall 15 m away across the water.
+  const Eigen::Vector3d inside(0.0, 0.3, 10.0);
+  const RayHit up = caster.cast(inside, Eigen::Vector3d::UnitZ(), 0.0, 100.0, WaterMode::kStop);
+  ASSERT_TRUE(up.hit);
+  EXPECT_EQ(up.material, Material::kWater);
+  EXPECT_NEAR(up.distance, 6.0, 1e-9);
+  const RayHit wall = caster.cast(inside, Eigen::Vector3d::UnitX(), 0.0, 100.0, WaterMode::kStop);
+  ASSERT_TRUE(wall.hit);
+  EXPECT_EQ(wall.material, Material::kHull);
+  EXPECT_NEAR(wall.distance, std::sqrt(15.0 * 15.0 - 0.09), 15.0 - w.water_radius + 1e-3);
+  EXPECT_LT(wall.normal.x(), -0.99);  // the inner face, towards the axis
+  // Outside, 18 m up, 10 m from the wall: straight down to the ground, not to
+  // the water; and an oblique ray down past the wall to the ground 40 m out.
+  const Eigen::Vector3d outside(25.0, 0.0, 18.0);
+  const RayHit down = caster.cast(outside, -Eigen::Vector3d::UnitZ(), 0.0, 100.0, WaterMode::kStop);
+  ASSERT_TRUE(down.hit);
+  EXPECT_EQ(down.material, Material::kGround);
+  EXPECT_NEAR(down.distance, 18.0, 1e-3);
+  const Eigen::Vector3d oblique = Eigen::Vector3d(1.0, 0.0, -1.2).normalized();
+  const RayHit far = caster.cast(outside, oblique, 0.0, 100.0, WaterMode::kStop);
+  ASSERT_TRUE(far.hit);
+  EXPECT_NE(far.material, Material::kWater);
+  // Above the roof the roof comes first.
+  const RayHit roof = caster.cast(Eigen::Vector3d(0.2, 0.1, 30.0), -Eigen::Vector3d::UnitZ(), 0.0,
+                                  100.0, WaterMode::kStop);
+  ASSERT_TRUE(roof.hit);
+  EXPECT_EQ(roof.material, Material::kDeck);
+  EXPECT_NEAR(roof.distance, 30.0 - 21.5, 0.05);
+  // A dry tank is the default; the fill level cannot exceed the wall.
+  EXPECT_FALSE(makeTankWorld().has_water);
+  config.fill_level = 21.0;
+  EXPECT_THROW(makeTankWorld(config), std::invalid_argument);
 }
 
 // Wherever the tank's marker is, `hull` is the frame the marker defines: the tag

@@ -15,6 +15,15 @@ inline float mx(float a, float b) { return a > b ? a : b; }
 inline float mn(float a, float b) { return a < b ? a : b; }
 inline float median3(float a, float b, float c) { return mx(mn(a, b), mn(mx(a, b), c)); }
 
+// The end of the run of beams that starts at beams[i]: short gaps are filled
+// (a longer loop is cheaper than another one).
+size_t runEnd(const std::vector<uint32_t>& beams, size_t i) {
+  constexpr uint32_t kGap = 8;
+  size_t j = i + 1;
+  while (j < beams.size() && beams[j] - beams[j - 1] <= kGap) ++j;
+  return j;
+}
+
 // The upper median of v[0, n) (v is reordered): small windows by insertion.
 float medianOf(float* v, size_t n) {
   if (n > 16) {
@@ -86,8 +95,14 @@ void median3x3Row(const float* image, size_t nr, size_t nb, size_t r, size_t b0,
   // Beams k0 + 1 .. k1 - 2 have both neighbours.
   float* o = out + r * nb;
   medianOfColumns(s->lo.data(), s->mid.data(), s->hi.data(), k1 - k0, o + k0 + 1);
-  if (b0 == 0) o[0] = clippedMedian(image, nr, nb, r, 0, 1, 1, &s->window);
-  if (b1 == nb) o[nb - 1] = clippedMedian(image, nr, nb, r, nb - 1, 1, 1, &s->window);
+  // The first and last beam: the median of the six samples their window holds.
+  const auto edge = [&](size_t b, size_t inner) {
+    float w[6] = {image[(r - 1) * nb + b],     image[r * nb + b],     image[(r + 1) * nb + b],
+                  image[(r - 1) * nb + inner], image[r * nb + inner], image[(r + 1) * nb + inner]};
+    return medianOf(w, 6);
+  };
+  if (b0 == 0) o[0] = edge(0, 1);
+  if (b1 == nb) o[nb - 1] = edge(nb - 1, nb - 2);
 }
 
 }  // namespace
@@ -246,12 +261,8 @@ std::vector<BeamReturn> PingDetector::detect(const Ping& ping, DetectionStats* s
     upto = std::min(upto, nr);
     if (upto <= ready) return;
     const size_t raw_upto = std::min(nr, upto + hr);
-    // Runs of the beams searched; short gaps are filled (a longer loop is cheaper
-    // than another one).
-    constexpr uint32_t kGap = 8;
     for (size_t i = 0; i < s.active.size();) {
-      size_t j = i + 1;
-      while (j < s.active.size() && s.active[j] - s.active[j - 1] <= kGap) ++j;
+      const size_t j = runEnd(s.active, i);
       const size_t b0 = s.active[i], b1 = s.active[j - 1] + 1;
       decoder.decode(decoded, raw_upto, b0 > hb ? b0 - hb : 0, b1 + hb, s.raw.data());
       despeckleRows(s.raw.data(), nr, nb, ready, upto, b0, b1, s.image.data(), &s);
@@ -260,20 +271,30 @@ std::vector<BeamReturn> PingDetector::detect(const Ping& ping, DetectionStats* s
     decoded = std::max(decoded, raw_upto);
     ready = upto;
   };
+  // A beam without a return (yet) is finished down its own column.
+  const auto finishColumn = [&](uint32_t b, size_t from) {
+    despeckleColumn(decoder, decoded, nr, nb, b, ready, &s);
+    const float* column = s.column.data();
+    const size_t r = cfar->firstDetection(column, nr, 1, from, config_.min_intensity);
+    s.hit[b] = r;
+    if (r < nr) s.image[r * nb + b] = column[r];
+  };
   constexpr size_t kBlock = 32;
-  size_t begin = first;
-  // Down the rows while many beams are searched.
-  for (; begin < nr && s.active.size() * 8 > nb; begin += kBlock) {
+  for (size_t begin = first; begin < nr && !s.active.empty(); begin += kBlock) {
     const size_t end = std::min(nr, begin + kBlock);
     prepare(end + cfar->reach());
     // Which beams reach the intensity gate in the block at all: most do not
     // (the water column), and their CFAR tests are skipped.
-    const size_t b0 = s.active.front(), b1 = s.active.back() + 1;
     s.gate.assign(nb, 0);
     uint8_t* __restrict gate = s.gate.data();
-    for (size_t r = begin; r < end; ++r) {
-      const float* __restrict row = image + r * nb;
-      for (size_t b = b0; b < b1; ++b) gate[b] |= row[b] >= config_.min_intensity;
+    for (size_t i = 0; i < s.active.size();) {
+      const size_t j = runEnd(s.active, i);
+      const size_t b0 = s.active[i], b1 = s.active[j - 1] + 1;
+      for (size_t r = begin; r < end; ++r) {
+        const float* __restrict row = image + r * nb;
+        for (size_t b = b0; b < b1; ++b) gate[b] |= row[b] >= config_.min_intensity;
+      }
+      i = j;
     }
     size_t still = 0;
     for (const uint32_t b : s.active) {
@@ -290,17 +311,22 @@ std::vector<BeamReturn> PingDetector::detect(const Ping& ping, DetectionStats* s
       }
     }
     s.active.resize(still);
-  }
-  // The few beams left (no return yet, often none at all), each down its own
-  // column: contiguous buffers, so that a bin costs what it costs in a row.
-  if (begin < nr) {
-    for (const uint32_t b : s.active) {
-      despeckleColumn(decoder, decoded, nr, nb, b, ready, &s);
-      const float* column = s.column.data();
-      const size_t r = cfar->firstDetection(column, nr, 1, begin, config_.min_intensity);
-      s.hit[b] = r;
-      if (r < nr) s.image[r * nb + b] = column[r];
+    // Beams left alone or in pairs (the others have their returns) cost less
+    // down their own column, in contiguous buffers, than a row each; runs of
+    // more go on by rows.
+    still = 0;
+    for (size_t i = 0; i < s.active.size();) {
+      const size_t j = runEnd(s.active, i);
+      for (size_t k = i; k < j; ++k) {
+        if (j - i <= 2 && end < nr) {
+          finishColumn(s.active[k], end);
+        } else {
+          s.active[still++] = s.active[k];
+        }
+      }
+      i = j;
     }
+    s.active.resize(still);
   }
 
   // Each beam's closest reliable return.

@@ -7,9 +7,10 @@
 // The rate is the median over 7 batches of 100 pings, in the thread's CPU
 // time. Also reported: the share of the points within 0.05 m and 0.20 m of the
 // wall, ours and the naive baseline's.
-// Accuracy on simulated 60 s AUV surveys (the hull, seeds 1 and 2, 1 m off its
-// starboard side; the storage tank, flooded to 16 m, seed 1, circling 1 m inside
-// its wall), along the true poses in `hull`:
+// Accuracy on the simulated AUV missions, whole (the hull, seeds 1 and 2, two
+// passes 1 m off its starboard side, 1.5 and 3 m deep, 430 s; the storage tank,
+// flooded to 16 m, seed 1, circling 1 m inside its wall, 667 s), along the
+// true poses in `hull`:
 //   targets: of our returns, 90 % within 0.05 m of the true surface where it is
 //            square to the sonar's zero-elevation plane (its normal within 6
 //            degrees of that plane) and 95 % within 0.20 m overall; of the
@@ -18,7 +19,7 @@
 //            ray of every beam, on a 5 cm grid), 90 % within one voxel of an
 //            occupied voxel centre (completeness). The naive baseline's rows
 //            beside ours.
-// Usage: bench_sonar [SECONDS]  (survey length, default 60)
+// Usage: bench_sonar [SECONDS]  (survey length, default 0: the whole missions)
 
 #include <algorithm>
 #include <chrono>
@@ -182,7 +183,8 @@ bool runSurvey(const char* world, uint32_t seed, double duration) {
   simulator.run(rec);
   const mesh::ClosestPointQuery truth(simulator.world().structure.mesh);
   const std::string p = name;
-  std::printf("%s seed %u: %zu pings over %.0f s\n", world, seed, rec.pings.size(), duration);
+  std::printf("%s seed %u: %zu pings over %.0f s\n", world, seed, rec.pings.size(),
+              rec.pings.empty() ? 0.0 : rec.pings.back().first - rec.pings.front().first);
 
   sonar::SonarMapper ours;
   sonar::InspectionMap naive_map;
@@ -259,7 +261,7 @@ bool runSurvey(const char* world, uint32_t seed, double duration) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  const double duration = argc > 1 ? std::atof(argv[1]) : 60.0;
+  const double duration = argc > 1 ? std::atof(argv[1]) : 0.0;
   bool met = runCase("uint8_256x700", 256, 700, sim::SonarDtype::kUint8, 2000.0);
   met = runCase("float32_512x1000", 512, 1000, sim::SonarDtype::kFloat32, 500.0) && met;
   // Two seeds of the hull, one of the flooded tank's inner wall.

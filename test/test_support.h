@@ -86,6 +86,26 @@ inline CommandResult runCommand(const std::string& command) {
   return r;
 }
 
+/// The setup of a fixture's test suite. An exception thrown out of
+/// SetUpTestSuite only skips the suite's tests (and rostest counts the run as a
+/// success): run() keeps it, and the fixture's SetUp fails each test with it.
+class SuiteSetup {
+ public:
+  template <typename F>
+  void run(F&& setup) {
+    try {
+      setup();
+    } catch (const std::exception& e) {
+      error_ = std::string("setup failed: ") + e.what();
+    }
+  }
+  bool failed() const { return !error_.empty(); }
+  const std::string& error() const { return error_; }
+
+ private:
+  std::string error_;
+};
+
 }  // namespace test
 }  // namespace hull_modelling
 

@@ -94,7 +94,9 @@ class Collector {
 
 class LidarOdometryNode : public ::testing::Test {
  protected:
-  static void SetUpTestSuite() {
+  static void SetUpTestSuite() { setup_.run(setUpSuite); }
+  void SetUp() override { ASSERT_FALSE(setup_.failed()) << setup_.error(); }
+  static void setUpSuite() {
     nh_ = new ros::NodeHandle;
     spinner_ = new ros::AsyncSpinner(2);
     spinner_->start();
@@ -160,6 +162,7 @@ class LidarOdometryNode : public ::testing::Test {
     return srv.response;
   }
 
+  static hull_modelling::test::SuiteSetup setup_;
   static ros::NodeHandle* nh_;
   static ros::AsyncSpinner* spinner_;
   static tf2_ros::Buffer* tf_buffer_;
@@ -173,6 +176,7 @@ class LidarOdometryNode : public ::testing::Test {
   static SweepSink sink_;
 };
 
+hull_modelling::test::SuiteSetup LidarOdometryNode::setup_;
 ros::NodeHandle* LidarOdometryNode::nh_ = nullptr;
 ros::AsyncSpinner* LidarOdometryNode::spinner_ = nullptr;
 tf2_ros::Buffer* LidarOdometryNode::tf_buffer_ = nullptr;

@@ -187,18 +187,8 @@ std::vector<Eigen::Vector3f> markerPoints(const visualization_msgs::MarkerArray&
 
 class SonarMapperNode : public ::testing::Test {
  protected:
-  // A failure here fails every test (an exception out of SetUpTestSuite would
-  // only skip them).
-  static void SetUpTestSuite() {
-    try {
-      setUpSuite();
-    } catch (const std::exception& e) {
-      setup_error_ = e.what();
-    }
-  }
-  void SetUp() override {
-    if (!setup_error_.empty()) FAIL() << "setup failed: " << setup_error_;
-  }
+  static void SetUpTestSuite() { setup_.run(setUpSuite); }
+  void SetUp() override { ASSERT_FALSE(setup_.failed()) << setup_.error(); }
   static void setUpSuite() {
     nh_ = new ros::NodeHandle;
     spinner_ = new ros::AsyncSpinner(2);
@@ -322,7 +312,7 @@ class SonarMapperNode : public ::testing::Test {
   static Replay* replay_;
   static mesh::ClosestPointQuery* truth_;
   static size_t next_odom_, next_hull_;
-  static std::string setup_error_;
+  static hull_modelling::test::SuiteSetup setup_;
 };
 
 ros::NodeHandle* SonarMapperNode::nh_ = nullptr;
@@ -341,7 +331,7 @@ Replay* SonarMapperNode::replay_ = nullptr;
 mesh::ClosestPointQuery* SonarMapperNode::truth_ = nullptr;
 size_t SonarMapperNode::next_odom_ = 0;
 size_t SonarMapperNode::next_hull_ = 0;
-std::string SonarMapperNode::setup_error_;
+hull_modelling::test::SuiteSetup SonarMapperNode::setup_;
 
 }  // namespace
 

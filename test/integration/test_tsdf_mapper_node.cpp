@@ -312,7 +312,9 @@ double quantile(std::vector<double> values, double p) {
 
 class TsdfMapperNode : public ::testing::Test {
  protected:
-  static void SetUpTestSuite() {
+  static void SetUpTestSuite() { setup_.run(setUpSuite); }
+  void SetUp() override { ASSERT_FALSE(setup_.failed()) << setup_.error(); }
+  static void setUpSuite() {
     nh_ = new ros::NodeHandle;
     spinner_ = new ros::AsyncSpinner(2);
     spinner_->start();
@@ -413,6 +415,7 @@ class TsdfMapperNode : public ::testing::Test {
     return srv.response;
   }
 
+  static hull_modelling::test::SuiteSetup setup_;
   static ros::NodeHandle* nh_;
   static ros::AsyncSpinner* spinner_;
   static StatusCollector* status_;
@@ -431,6 +434,7 @@ class TsdfMapperNode : public ::testing::Test {
   static size_t triangles_;  ///< of the mesh after the replay
 };
 
+hull_modelling::test::SuiteSetup TsdfMapperNode::setup_;
 ros::NodeHandle* TsdfMapperNode::nh_ = nullptr;
 ros::AsyncSpinner* TsdfMapperNode::spinner_ = nullptr;
 StatusCollector* TsdfMapperNode::status_ = nullptr;

@@ -48,9 +48,11 @@
 #include "hull_modelling/ros/point_cloud_conversions.h"
 #include "hull_modelling/ros/sonar_parameters.h"
 #include "hull_modelling/ros/survey_writer.h"
+#include "ros_test_support.h"
 #include "test_support.h"
 
 using namespace hull_modelling;
+using hull_modelling::test::Latest;
 using hull_modelling::test::TempDir;
 using Image = hull_modelling::ProjectedSonarImage;
 
@@ -71,44 +73,6 @@ struct Status {
     const auto it = values.find(key);
     return it == values.end() ? std::nan("") : std::stod(it->second);
   }
-};
-
-/// The latest message of a topic (for the status: of the node's "mapping" task).
-template <typename Msg>
-class Latest {
- public:
-  Latest(ros::NodeHandle& nh, const std::string& topic) {
-    sub_ = nh.subscribe<Msg>(topic, 100, [this](const typename Msg::ConstPtr& m) {
-      std::lock_guard<std::mutex> lock(mutex_);
-      latest_ = *m;
-      ++count_;
-      cv_.notify_all();
-    });
-  }
-  bool connected() const { return sub_.getNumPublishers() > 0; }
-  size_t count() {
-    std::lock_guard<std::mutex> lock(mutex_);
-    return count_;
-  }
-  Msg latest() {
-    std::lock_guard<std::mutex> lock(mutex_);
-    return latest_;
-  }
-  /// Waits until a message satisfies `pred`; the latest message then (or the last).
-  template <typename Pred>
-  Msg waitUntil(Pred pred, double seconds = 10.0) {
-    std::unique_lock<std::mutex> lock(mutex_);
-    cv_.wait_for(lock, std::chrono::duration<double>(seconds),
-                 [&] { return count_ > 0 && pred(latest_); });
-    return latest_;
-  }
-
- private:
-  ros::Subscriber sub_;
-  std::mutex mutex_;
-  std::condition_variable cv_;
-  Msg latest_;
-  size_t count_ = 0;
 };
 
 Status toStatus(const diagnostic_msgs::DiagnosticArray& a) {

@@ -45,9 +45,11 @@
 #include "hull_modelling/sim/world.h"
 #include "hull_modelling/tsdf/io.h"
 #include "hull_modelling/tsdf/mesher.h"
+#include "ros_test_support.h"
 #include "test_support.h"
 
 using namespace hull_modelling;
+using hull_modelling::test::Latest;
 using hull_modelling::test::TempDir;
 
 namespace {
@@ -192,44 +194,6 @@ class MarkerState {
   size_t arrays_ = 0, delete_alls_ = 0, foreign_ = 0;
   visualization_msgs::Marker last_delete_all_;
   std::vector<int> deleted_;
-};
-
-/// The latest message of a topic and how many came.
-template <typename Msg>
-class Latest {
- public:
-  Latest(ros::NodeHandle& nh, const std::string& topic) {
-    sub_ = nh.subscribe<Msg>(topic, 100, [this](const typename Msg::ConstPtr& m) {
-      std::lock_guard<std::mutex> lock(mutex_);
-      latest_ = *m;
-      ++count_;
-      cv_.notify_all();
-    });
-  }
-  bool connected() const { return sub_.getNumPublishers() > 0; }
-  size_t count() {
-    std::lock_guard<std::mutex> lock(mutex_);
-    return count_;
-  }
-  Msg latest() {
-    std::lock_guard<std::mutex> lock(mutex_);
-    return latest_;
-  }
-  std::optional<Msg> waitForMoreThan(size_t count, double seconds = 10.0) {
-    std::unique_lock<std::mutex> lock(mutex_);
-    if (!cv_.wait_for(lock, std::chrono::duration<double>(seconds),
-                      [&] { return count_ > count; })) {
-      return std::nullopt;
-    }
-    return latest_;
-  }
-
- private:
-  ros::Subscriber sub_;
-  std::mutex mutex_;
-  std::condition_variable cv_;
-  Msg latest_;
-  size_t count_ = 0;
 };
 
 /// The simulated survey as the replay needs it.

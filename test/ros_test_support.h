@@ -1,0 +1,65 @@
+#pragma once
+
+// Helpers of the rostests that talk to a running node.
+
+#include <chrono>
+#include <condition_variable>
+#include <cstddef>
+#include <mutex>
+#include <optional>
+#include <string>
+
+#include <ros/ros.h>
+
+namespace hull_modelling {
+namespace test {
+
+/// The latest message of a topic and how many came.
+template <typename Msg>
+class Latest {
+ public:
+  Latest(ros::NodeHandle& nh, const std::string& topic) {
+    sub_ = nh.subscribe<Msg>(topic, 100, [this](const typename Msg::ConstPtr& m) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      latest_ = *m;
+      ++count_;
+      cv_.notify_all();
+    });
+  }
+  bool connected() const { return sub_.getNumPublishers() > 0; }
+  size_t count() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return count_;
+  }
+  Msg latest() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return latest_;
+  }
+  /// Waits for more than `count` messages; the latest then, nullopt on timeout.
+  std::optional<Msg> waitForMoreThan(size_t count, double seconds = 10.0) {
+    std::unique_lock<std::mutex> lock(mutex_);
+    if (!cv_.wait_for(lock, std::chrono::duration<double>(seconds),
+                      [&] { return count_ > count; })) {
+      return std::nullopt;
+    }
+    return latest_;
+  }
+  /// Waits until a message satisfies `pred`; the latest message then (or the last).
+  template <typename Pred>
+  Msg waitUntil(Pred pred, double seconds = 10.0) {
+    std::unique_lock<std::mutex> lock(mutex_);
+    cv_.wait_for(lock, std::chrono::duration<double>(seconds),
+                 [&] { return count_ > 0 && pred(latest_); });
+    return latest_;
+  }
+
+ private:
+  ros::Subscriber sub_;
+  std::mutex mutex_;
+  std::condition_variable cv_;
+  Msg latest_;
+  size_t count_ = 0;
+};
+
+}  // namespace test
+}  // namespace hull_modelling

@@ -14,6 +14,18 @@
 namespace hull_modelling {
 namespace test {
 
+/// Polls `done` (wall time, every 20 ms) until it holds or `seconds` pass;
+/// whether it held.
+template <typename Pred>
+bool waitFor(Pred done, double seconds) {
+  const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(seconds);
+  while (!done()) {
+    if (ros::WallTime::now() >= deadline) return false;
+    ros::WallDuration(0.02).sleep();
+  }
+  return true;
+}
+
 /// The latest message of a topic and how many came.
 template <typename Msg>
 class Latest {

@@ -25,6 +25,7 @@
 #include "hull_modelling/common/trajectory.h"
 #include "hull_modelling/ros/point_cloud_conversions.h"
 #include "hull_modelling/sim/survey.h"
+#include "ros_test_support.h"
 #include "test_support.h"
 
 using namespace hull_modelling;
@@ -125,12 +126,12 @@ class LidarOdometryNode : public ::testing::Test {
     static_tf_->sendTransform(t);
 
     ros::service::waitForService(kNode + "/save_trajectory", ros::Duration(30.0));
-    const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(30.0);
-    while ((points_->getNumSubscribers() == 0 || !odom_->connected() || !path_->connected() ||
-            !edges_->connected() || !local_map_->connected()) &&
-           ros::WallTime::now() < deadline) {
-      ros::WallDuration(0.05).sleep();
-    }
+    test::waitFor(
+        [] {
+          return points_->getNumSubscribers() > 0 && odom_->connected() && path_->connected() &&
+                 edges_->connected() && local_map_->connected();
+        },
+        30.0);
   }
   static void TearDownTestSuite() {
     spinner_->stop();

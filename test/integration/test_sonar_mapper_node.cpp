@@ -183,12 +183,12 @@ class SonarMapperNode : public ::testing::Test {
     static_tf_->sendTransform(replay_->statics);
 
     ros::service::waitForService(kNode + "/reset", ros::Duration(30.0));
-    const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(30.0);
-    while ((pings_->getNumSubscribers() == 0 || !status_->connected() || !cloud_->connected() ||
-            !markers_->connected() || !coverage_->connected()) &&
-           ros::WallTime::now() < deadline) {
-      ros::WallDuration(0.05).sleep();
-    }
+    test::waitFor(
+        [] {
+          return pings_->getNumSubscribers() > 0 && status_->connected() && cloud_->connected() &&
+                 markers_->connected() && coverage_->connected();
+        },
+        30.0);
   }
   static void TearDownTestSuite() {
     spinner_->stop();
@@ -376,11 +376,7 @@ TEST_F(SonarMapperNode, MapsInTheOdometryFrameUntilHullExists) {
 TEST_F(SonarMapperNode, RestartsInHullAndMapsTheSurveyOnTheTrueHull) {
   const ros::Time first_stamp = replay_->pings.front().header.stamp;
   publishTfUntil(first_stamp.toSec() + 0.15, true);
-  const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(10.0);
-  while (!tf_buffer_->canTransform("hull", "auv/odom", first_stamp) &&
-         ros::WallTime::now() < deadline) {
-    ros::WallDuration(0.02).sleep();
-  }
+  test::waitFor([&] { return tf_buffer_->canTransform("hull", "auv/odom", first_stamp); }, 10.0);
   ros::WallDuration(0.3).sleep();
   const size_t handled = status().count("handled");
   Status s;

@@ -312,12 +312,12 @@ class TsdfMapperNode : public ::testing::Test {
     static_tf_->sendTransform(replay_->statics);
 
     ros::service::waitForService(kNode + "/reset", ros::Duration(30.0));
-    const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(30.0);
-    while ((points_->getNumSubscribers() == 0 || !status_->connected() || !markers_->connected() ||
-            !odom_->connected() || !esdf_->connected()) &&
-           ros::WallTime::now() < deadline) {
-      ros::WallDuration(0.05).sleep();
-    }
+    test::waitFor(
+        [] {
+          return points_->getNumSubscribers() > 0 && status_->connected() &&
+                 markers_->connected() && odom_->connected() && esdf_->connected();
+        },
+        30.0);
   }
   static void TearDownTestSuite() {
     spinner_->stop();
@@ -355,8 +355,7 @@ class TsdfMapperNode : public ::testing::Test {
   /// Subscribes to ~mesh and waits for the connection.
   static void subscribeMesh() {
     mesh_ = new Latest<shape_msgs::Mesh>(*nh_, kNode + "/mesh");
-    const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(10.0);
-    while (!mesh_->connected() && ros::WallTime::now() < deadline) ros::WallDuration(0.02).sleep();
+    test::waitFor([] { return mesh_->connected(); }, 10.0);
   }
 
   /// Calls `service` (every service publishes the status before it answers) and
@@ -451,11 +450,7 @@ TEST_F(TsdfMapperNode, MeshesTheReplayedSurveyOnTheTrueStructure) {
   // so that the first sweep is not dropped as waiting for it.
   const ros::Time first_stamp = replay_->sweeps.front().header.stamp;
   publishTfUntil(first_stamp.toSec() + 0.15);
-  const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(10.0);
-  while (!tf_buffer_->canTransform("hull", "mav/odom", first_stamp) &&
-         ros::WallTime::now() < deadline) {
-    ros::WallDuration(0.02).sleep();
-  }
+  test::waitFor([&] { return tf_buffer_->canTransform("hull", "mav/odom", first_stamp); }, 10.0);
   ros::WallDuration(0.3).sleep();
   for (const sensor_msgs::PointCloud2& sweep : replay_->sweeps) {
     publishTfUntil(sweep.header.stamp.toSec() + 0.15);

@@ -203,11 +203,11 @@ float Cfar::threshold(const float* x, size_t n, size_t stride, size_t i) const {
 }
 
 size_t Cfar::firstDetection(const float* x, size_t n, size_t stride, size_t first, float min_value,
-                            const double* prefix, size_t prefix_stride, size_t end) const {
+                            size_t end) const {
   std::vector<float> cells;
   for (size_t i = first, last = std::min(n, end); i < last; ++i) {
     const float v = x[i * stride];
-    if (v >= min_value && v > thresholdAt(x, n, stride, i, prefix, prefix_stride, &cells)) {
+    if (v >= min_value && v > thresholdAt(x, n, stride, i, nullptr, 1, &cells)) {
       return i;
     }
   }

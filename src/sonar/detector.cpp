@@ -302,8 +302,7 @@ std::vector<BeamReturn> PingDetector::detect(const Ping& ping, DetectionStats* s
         s.active[still++] = b;
         continue;
       }
-      const size_t r =
-          cfar->firstDetection(image + b, nr, nb, begin, config_.min_intensity, nullptr, 1, end);
+      const size_t r = cfar->firstDetection(image + b, nr, nb, begin, config_.min_intensity, end);
       if (r < nr) {
         s.hit[b] = r;
       } else {

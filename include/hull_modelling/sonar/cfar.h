@@ -66,15 +66,11 @@ class Cfar {
   float threshold(const float* x, size_t n, size_t stride, size_t i) const;
 
   /// The first sample from `first` on that exceeds both its threshold and
-  /// `min_value`, or n when none does. `prefix`, when given (not for OS), holds
-  /// the running sums of the series: prefix[k * prefix_stride] = x[0] + ... +
-  /// x[k - 1] for k in [0, n] (one table serves every beam of an image);
-  /// without it the training cells of the samples above `min_value` are summed
-  /// (cheaper when few are).
-  /// Only samples before `end` are tested (the series is still n long: the
-  /// thresholds of samples before `end` read up to `reach()` samples past them).
+  /// `min_value`, or n when none does. Only the training cells of the samples
+  /// above `min_value` are summed (few are). Only samples before `end` are
+  /// tested (the series is still n long: the thresholds of samples before `end`
+  /// read up to `reach()` samples past them).
   size_t firstDetection(const float* x, size_t n, size_t stride, size_t first, float min_value,
-                        const double* prefix = nullptr, size_t prefix_stride = 1,
                         size_t end = static_cast<size_t>(-1)) const;
 
   /// How many samples past the one under test its threshold reads.
@@ -95,8 +91,9 @@ class Cfar {
   float fromSums(const Window& w, double lead, double lag) const;
   float orderedThreshold(const float* x, size_t stride, const Window& w,
                          std::vector<float>* cells) const;
-  // The threshold of sample i: from the running sums `prefix` (CA, SO, GO) or
-  // the training cells themselves (OS, `cells` a buffer).
+  // The threshold of sample i: from the running sums `prefix` (CA, SO, GO; when
+  // null, the training cells are summed) or the training cells themselves (OS,
+  // `cells` a buffer).
   float thresholdAt(const float* x, size_t n, size_t stride, size_t i, const double* prefix,
                     size_t prefix_stride, std::vector<float>* cells) const;
   // prefix[k] = x[0] + ... + x[k - 1], k in [0, n]; empty for OS.

@@ -222,7 +222,7 @@ hull_modelling_add_test(test_sim
     test/unit/sim/test_motion.cpp
     test/unit/sim/test_sonar.cpp
     test/unit/sim/test_world.cpp
-  LIBS hull_modelling_sim apriltag::apriltag ${APRILTAG_UTILS_LIBRARY})
+  LIBS hull_modelling_sim hull_modelling_mesh apriltag::apriltag ${APRILTAG_UTILS_LIBRARY})
 add_library(hull_modelling_sim_ros src/ros/survey_writer.cpp)
 target_link_libraries(hull_modelling_sim_ros PUBLIC hull_modelling_sim hull_modelling_ros)
 hull_modelling_use_ros(hull_modelling_sim_ros PUBLIC)
@@ -597,6 +597,11 @@ if(CATKIN_ENABLE_TESTING)
     ${OCTOMAP_LIBRARIES})
   hull_modelling_use_ros(test_sonar_mapper_node)
   add_dependencies(test_sonar_mapper_node sonar_mapper)
+endif()
+if(TARGET test_offline_model)
+  # It reads the inspection map that offline_model --pipeline sonar writes.
+  target_include_directories(test_offline_model SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
+  target_link_libraries(test_offline_model ${OCTOMAP_LIBRARIES})
 endif()
 # --- end of module: sonar
 

@@ -8,9 +8,11 @@
 // time. Also reported: the share of the points within 0.05 m and 0.20 m of the
 // wall, ours and the naive baseline's.
 // Accuracy on the simulated AUV missions, whole (the hull, seeds 1 and 2, two
-// passes 1 m off its starboard side, 1.5 and 3 m deep, 430 s; the storage tank,
-// flooded to 16 m, seed 1, circling 1 m inside its wall, 667 s), along the
-// true poses in `hull`:
+// passes 1 m off its starboard side along the normal, 1.5 and 3 m deep, the
+// sonar tilted to meet the shell square, 430 s; seed 3 at 2 m; the storage
+// tank, flooded to 16 m, seed 1, circling 1 m inside its wall, 667 s), along
+// the true poses and tilt in `hull`; the hull with the sonar kept level is
+// reported without targets:
 //   targets: of our returns, 90 % within 0.05 m of the true surface where it is
 //            square to the sonar's zero-elevation plane (its normal within 6
 //            degrees of that plane) and 95 % within 0.20 m overall; of the
@@ -118,7 +120,7 @@ bool runCase(const std::string& name, int beams, int bins, sim::SonarDtype dtype
   return met;
 }
 
-// The AUV's pings and true poses.
+// The AUV's pings, true poses and tilt unit.
 class AuvRecorder : public sim::SurveySink {
  public:
   void lidarSweep(const std::string&, const common::PointCloud&) override {}
@@ -127,11 +129,14 @@ class AuvRecorder : public sim::SurveySink {
                    const Eigen::Isometry3d& hull_T_base) override {
     truth.push_back(common::StampedPose::fromTransform(stamp, hull_T_base));
   }
+  void tiltUnit(const std::string&, double stamp, const Eigen::Isometry3d& base_T_tilt) override {
+    tilt.push_back(common::StampedPose::fromTransform(stamp, base_T_tilt));
+  }
   void sonarPing(const std::string&, double stamp, const sim::SonarPing& ping) override {
     pings.emplace_back(stamp, ping);
   }
   std::vector<std::pair<double, sim::SonarPing>> pings;
-  common::Trajectory truth;
+  common::Trajectory truth, tilt;
 };
 
 struct MapScores {
@@ -169,23 +174,19 @@ MapScores scoreMap(const sonar::InspectionMap& map, const mesh::ClosestPointQuer
   return s;
 }
 
-bool runSurvey(const char* world, uint32_t seed, double duration) {
-  char name[64];
-  std::snprintf(name, sizeof name, "sonar.%s_seed%u.", world, seed);
-  sim::SurveyConfig config;
-  config.world = world;
+// One AUV survey; `label` names its rows. Without targets its rows are information.
+bool runSurvey(const std::string& label, sim::SurveyConfig config, bool targets = true) {
+  const std::string p = "sonar." + label + ".";
   config.scenario = "auv";
-  config.duration = duration;
-  config.seed = seed;
   config.auv_camera_rate = 0.0;
   sim::SurveySimulator simulator(config);
   AuvRecorder rec;
   simulator.run(rec);
   const mesh::ClosestPointQuery truth(simulator.world().structure.mesh);
-  const std::string p = name;
-  std::printf("%s seed %u: %zu pings over %.0f s\n", world, seed, rec.pings.size(),
+  std::printf("%s: %zu pings over %.0f s\n", label.c_str(), rec.pings.size(),
               rec.pings.empty() ? 0.0 : rec.pings.back().first - rec.pings.front().first);
 
+  const Eigen::Isometry3d tilt_T_sonar = config.auvTTilt(0.0).inverse() * config.auvTSonar();
   sonar::SonarMapper ours;
   sonar::InspectionMap naive_map;
   size_t n = 0, near = 0, square = 0, square_near = 0, naive_n = 0, naive_near = 0;
@@ -193,8 +194,9 @@ bool runSurvey(const char* world, uint32_t seed, double duration) {
   std::unordered_set<uint64_t> swath_cells;
   for (const auto& [stamp, sim_ping] : rec.pings) {
     const std::optional<common::StampedPose> base = rec.truth.at(stamp, 0.05);
-    if (!base) continue;
-    const Eigen::Isometry3d hull_T_sonar = base->transform() * config.auv_T_sonar;
+    const std::optional<common::StampedPose> tilt = rec.tilt.at(stamp, 0.05);
+    if (!base || !tilt) continue;
+    const Eigen::Isometry3d hull_T_sonar = base->transform() * tilt->transform() * tilt_T_sonar;
     const sonar::Ping ping = sim::toSonarPing(sim_ping);
     const sonar::PingResult r = ours.process(ping, hull_T_sonar);
     const Eigen::Vector3d up = hull_T_sonar.linear().col(0);  // the sonar's x
@@ -238,16 +240,20 @@ bool runSurvey(const char* world, uint32_t seed, double duration) {
     naive_map.add(pts);
   }
   bool met = true;
-  met = bench::report(p + "returns_within_0.05m_where_square",
-                      square ? double(square_near) / square : 0.0, "fraction", 0.90, true) &&
-        met;
-  met = bench::report(p + "returns_within_0.20m", n ? double(near) / n : 0.0, "fraction", 0.95,
-                      true) &&
-        met;
+  const auto row = [&](const std::string& key, double value, const char* unit, double target) {
+    if (targets) {
+      met = bench::report(p + key, value, unit, target, true) && met;
+    } else {
+      bench::info(p + key, value, unit);
+    }
+  };
+  row("returns_within_0.05m_where_square", square ? double(square_near) / square : 0.0, "fraction",
+      0.90);
+  row("returns_within_0.20m", n ? double(near) / n : 0.0, "fraction", 0.95);
   bench::info(p + "returns_where_square", static_cast<double>(square), "points");
   const MapScores s = scoreMap(ours.map(), truth, swath);
-  met = bench::report(p + "voxel_precision", s.precision, "fraction", 0.95, true) && met;
-  met = bench::report(p + "voxel_completeness", s.completeness, "fraction", 0.90, true) && met;
+  row("voxel_precision", s.precision, "fraction", 0.95);
+  row("voxel_completeness", s.completeness, "fraction", 0.90);
   bench::info(p + "occupied_voxels", static_cast<double>(ours.map().occupiedCount()), "voxels");
   bench::info(p + "coverage_m2", ours.map().coverageArea(), "m2");
   const MapScores b = scoreMap(naive_map, truth, swath);
@@ -264,9 +270,28 @@ int main(int argc, char** argv) {
   const double duration = argc > 1 ? std::atof(argv[1]) : 0.0;
   bool met = runCase("uint8_256x700", 256, 700, sim::SonarDtype::kUint8, 2000.0);
   met = runCase("float32_512x1000", 512, 1000, sim::SonarDtype::kFloat32, 500.0) && met;
-  // Two seeds of the hull, one of the flooded tank's inner wall.
-  met = runSurvey("hull", 1, duration) && met;
-  met = runSurvey("hull", 2, duration) && met;
-  met = runSurvey("tank", 1, duration) && met;
+  // Two seeds of the hull at the default standoff (1 m), a third at 2 m, and the
+  // flooded tank's inner wall.
+  sim::SurveyConfig c;
+  c.duration = duration;
+  c.world = "hull";
+  for (const uint32_t seed : {1u, 2u}) {
+    c.seed = seed;
+    met = runSurvey("hull_seed" + std::to_string(seed), c) && met;
+  }
+  c.seed = 3;
+  c.mission.auv_standoff = 2.0;
+  met = runSurvey("hull_2m_seed3", c) && met;
+  // What the tilt unit is for: the sonar kept level meets the shell, which leans
+  // out over the AUV, obliquely (information, no targets).
+  c.seed = 1;
+  c.mission.auv_standoff = 1.0;
+  c.mission.auv_tilt_to_shell = false;
+  runSurvey("hull_level_sonar_seed1", c, false);
+  c = sim::SurveyConfig();
+  c.duration = duration;
+  c.world = "tank";
+  c.seed = 1;
+  met = runSurvey("tank_seed1", c) && met;
   return met ? 0 : 1;
 }

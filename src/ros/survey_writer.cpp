@@ -81,6 +81,16 @@ class BagSink : public sim::SurveySink {
     odom_.push_back(common::StampedPose::fromTransform(t.toSec(), odom_T_base));
   }
 
+  void tiltUnit(const std::string& robot, double stamp,
+                const Eigen::Isometry3d& base_T_tilt) override {
+    tf2_msgs::TFMessage msg;
+    msg.transforms.push_back(
+        stampedTransform(stamp, robot + "/base_link", robot + "/sonar_tilt", base_T_tilt));
+    ros::Time t;
+    t.fromSec(stamp);
+    bag_->write("/tf", t, msg);
+  }
+
   void groundTruth(const std::string& robot, double stamp,
                    const Eigen::Isometry3d& hull_T_base) override {
     geometry_msgs::PoseStamped msg;
@@ -233,6 +243,7 @@ JsonObject parametersJson(const sim::SurveyConfig& c) {
       .add("depths", c.mission.depths)
       .add("max_speed", c.mission.max_speed)
       .add("auv_max_speed", c.mission.auv_max_speed)
+      .add("auv_tilt_to_shell", c.mission.auv_tilt_to_shell)
       .add("marker_look_distance", c.mission.marker_look_distance)
       .add("marker_look_angle", c.mission.marker_look_angle)
       .add("marker_look_rise", c.mission.marker_look_rise)
@@ -315,8 +326,11 @@ void writeGroundTruth(const sim::SurveyConfig& config, const sim::World& world,
   sim::SurveyConfig auv_config = config;
   auv_config.scenario = "auv";
   if (sim::makeWorld(auv_config).has_water) auv.add("earth_T_odom", odomFrame("auv"));
-  auv.add("base_link_T_sonar", poseJson(config.auv_T_sonar))
-      .add("base_link_T_camera_optical", poseJson(config.auvTCamera()))
+  // The tilt unit moves: base_link -> sonar_tilt is on /tf.
+  const Eigen::Isometry3d tilt_T_base = config.auvTTilt(0.0).inverse();
+  auv.add("base_link_T_sonar_tilt_level", poseJson(config.auvTTilt(0.0)))
+      .add("sonar_tilt_T_sonar", poseJson(tilt_T_base * config.auvTSonar()))
+      .add("sonar_tilt_T_camera_optical", poseJson(tilt_T_base * config.auvTCamera()))
       .add("camera", intrinsicsJson(config.auv_camera));
   const Eigen::Vector3d& grid = config.leica.grid_origin;
   JsonObject extrinsics;
@@ -369,13 +383,17 @@ SurveyWriteResult writeSurvey(const sim::SurveyConfig& config, const std::string
     if (mav) {
       statics.push_back(stampedTransform(config.start_time, robot + "/base_link",
                                          robot + "/os_sensor", config.mav_T_lidar));
+      statics.push_back(stampedTransform(config.start_time, robot + "/base_link",
+                                         robot + "/camera_optical", config.mav_T_camera));
     } else {
-      statics.push_back(stampedTransform(config.start_time, robot + "/base_link", robot + "/sonar",
-                                         config.auv_T_sonar));
+      // The sonar and the camera ride the tilt unit (base_link -> sonar_tilt on /tf).
+      const Eigen::Isometry3d tilt_T_base = config.auvTTilt(0.0).inverse();
+      statics.push_back(stampedTransform(config.start_time, robot + "/sonar_tilt", robot + "/sonar",
+                                         tilt_T_base * config.auvTSonar()));
+      statics.push_back(stampedTransform(config.start_time, robot + "/sonar_tilt",
+                                         robot + "/camera_optical",
+                                         tilt_T_base * config.auvTCamera()));
     }
-    statics.push_back(stampedTransform(config.start_time, robot + "/base_link",
-                                       robot + "/camera_optical",
-                                       mav ? config.mav_T_camera : config.auvTCamera()));
     writeStatic(&bag, config.start_time, statics);
     BagSink sink(&bag);
     sink.camera_info_ = cameraInfo(mav ? config.mav_camera : config.auv_camera);

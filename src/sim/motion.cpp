@@ -38,7 +38,8 @@ WaypointTrajectory::WaypointTrajectory(std::vector<Waypoint> waypoints, const Li
     const Waypoint& a = waypoints[i - 1];
     const Waypoint& b = waypoints[i];
     const double distance = (b.position - a.position).norm();
-    const double turn = std::abs(wrapAngle(b.yaw - a.yaw));
+    // The tilt unit turns no faster than the body.
+    const double turn = std::max(std::abs(wrapAngle(b.yaw - a.yaw)), std::abs(b.tilt - a.tilt));
     const double duration =
         std::max({limits.min_segment, kPeakOverMean * distance / limits.max_speed,
                   kPeakOverMean * turn / limits.max_yaw_rate});
@@ -68,6 +69,7 @@ BodyState WaypointTrajectory::state(double t) const {
   BodyState out;
   const Eigen::Vector3d p = seg.from.position + s * delta;
   const double yaw = seg.from.yaw + s * turn;
+  out.tilt = seg.from.tilt + s * (seg.to.tilt - seg.from.tilt);
   if (duration > 0) {
     out.velocity = delta * ds / duration;
     out.acceleration = delta * dds / (duration * duration);
@@ -193,7 +195,7 @@ WaypointTrajectory mavMission(const World& world, const HullWorldConfig& hull,
 
 WaypointTrajectory auvMission(const World& world, const HullWorldConfig& hull,
                               const TankWorldConfig& tank, const MissionConfig& m,
-                              double start_time) {
+                              double start_time, double tilt_pivot_ahead) {
   if (!world.has_water) {
     throw std::invalid_argument("the " + world.name + " world has no water for the AUV");
   }
@@ -227,12 +229,38 @@ WaypointTrajectory auvMission(const World& world, const HullWorldConfig& hull,
     }
     return WaypointTrajectory(w, limits, start_time);
   }
-  // Follow the shell at a constant distance: waypoints every 4 m along the
-  // middle 70 % of the length, where the sides are nearly parallel.
+  // Follow the shell at a constant distance along its normal: waypoints every
+  // 4 m along the middle 70 % of the length, where the sides are nearly
+  // parallel. Below the water the section curves in towards the keel, so the
+  // shell leans out over the AUV: the normal at depth z points down by the
+  // slope of the half-breadth there, and the tilt unit pitches up as much to
+  // look along the normal through the AUV.
   const double span = 0.35 * hull.length;
   const int stations = std::max(2, static_cast<int>(2 * span / 4.0));
-  auto sidePoint = [&](double x, double z) {
-    return Eigen::Vector3d(x, -(hullHalfBreadth(hull, x, z) + m.auv_standoff), z);
+  auto slope = [&](double x, double z) {
+    const double h = 0.05, top = std::min(z + h, 0.0);
+    return std::atan((hullHalfBreadth(hull, x, top) - hullHalfBreadth(hull, x, z - h)) /
+                     (top - (z - h)));
+  };
+  auto sidePoint = [&](double x, double z, double yaw, double hold) {
+    // The foot of the normal through the AUV lies up the shell by standoff
+    // sin(slope) (a fixed point: the slope changes slowly with depth).
+    double foot = z;
+    for (int i = 0; i < 20; ++i)
+      foot = std::min(0.0, z + m.auv_standoff * std::sin(slope(x, foot)));
+    const double y = -(hullHalfBreadth(hull, x, foot) + m.auv_standoff * std::cos(slope(x, foot)));
+    // The tilt unit, `tilt_pivot_ahead` closer to the shell (the body faces +y),
+    // looks at the closest point of the section (5 mm steps within 2 m of depth).
+    const double yp = y + tilt_pivot_ahead;
+    double best = std::numeric_limits<double>::infinity(), tilt = 0.0;
+    for (double zs = std::min(0.0, z + 2.0); zs >= z - 2.0; zs -= 0.005) {
+      const double dy = -hullHalfBreadth(hull, x, zs) - yp, dz = zs - z;
+      if (dy * dy + dz * dz < best) {
+        best = dy * dy + dz * dz;
+        tilt = -std::atan2(dz, dy);  // positive down
+      }
+    }
+    return Waypoint{Eigen::Vector3d(x, y, z), yaw, hold, m.auv_tilt_to_shell ? tilt : 0.0};
   };
   for (size_t k = 0; k < m.depths.size(); ++k) {
     const double z = world.water_level - m.depths[k];
@@ -243,13 +271,12 @@ WaypointTrajectory auvMission(const World& world, const HullWorldConfig& hull,
       const double z_prev = world.water_level - m.depths[k - 1];
       const int steps = std::max(1, static_cast<int>(std::ceil(std::abs(z - z_prev) / 0.25)));
       for (int i = 1; i < steps; ++i) {
-        w.push_back(Waypoint{sidePoint(x_start, z_prev + (z - z_prev) * i / steps), M_PI / 2, 0.0});
+        w.push_back(sidePoint(x_start, z_prev + (z - z_prev) * i / steps, M_PI / 2, 0.0));
       }
     }
     for (int i = 0; i <= stations; ++i) {
       const double f = static_cast<double>(i) / stations;
-      const double x = x_start * (1.0 - 2.0 * f);
-      w.push_back(Waypoint{sidePoint(x, z), M_PI / 2, i == 0 ? 1.0 : 0.0});
+      w.push_back(sidePoint(x_start * (1.0 - 2.0 * f), z, M_PI / 2, i == 0 ? 1.0 : 0.0));
     }
   }
   return WaypointTrajectory(w, limits, start_time);

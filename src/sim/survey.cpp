@@ -38,8 +38,18 @@ CameraConfig SurveyConfig::defaultCamera(bool underwater) {
   return c;
 }
 
-Eigen::Isometry3d SurveyConfig::auvTCamera() const {
-  return forwardOpticalMount(auv_T_sonar.translation() + Eigen::Vector3d(0, 0, auv_camera_offset));
+Eigen::Isometry3d SurveyConfig::auvTTilt(double tilt) const {
+  return Eigen::Translation3d(auv_T_sonar.translation()) *
+         Eigen::AngleAxisd(tilt, Eigen::Vector3d::UnitY());
+}
+
+Eigen::Isometry3d SurveyConfig::auvTSonar(double tilt) const {
+  return auvTTilt(tilt) * auvTTilt(0.0).inverse() * auv_T_sonar;
+}
+
+Eigen::Isometry3d SurveyConfig::auvTCamera(double tilt) const {
+  return auvTTilt(tilt) * auvTTilt(0.0).inverse() *
+         forwardOpticalMount(auv_T_sonar.translation() + Eigen::Vector3d(0, 0, auv_camera_offset));
 }
 
 World makeWorld(const SurveyConfig& config) {
@@ -63,7 +73,8 @@ SurveySimulator::SurveySimulator(const SurveyConfig& config) : config_(config) {
   if (config.scenario == "mav") {
     trajectory_ = mavMission(world_, config.hull, config.tank, config.mission, mission_start);
   } else if (config.scenario == "auv") {
-    trajectory_ = auvMission(world_, config.hull, config.tank, config.mission, mission_start);
+    trajectory_ = auvMission(world_, config.hull, config.tank, config.mission, mission_start,
+                             config.auv_T_sonar.translation().x());
   } else {
     throw std::invalid_argument("unknown scenario '" + config.scenario + "' (expected mav or auv)");
   }
@@ -90,22 +101,26 @@ SurveySimulator::~SurveySimulator() = default;
 
 void SurveySimulator::run(SurveySink& sink, const std::function<void(double, double)>& progress) {
   const SurveyConfig& c = config_;
-  const RobotConfig& robot = c.scenario == "mav" ? c.mav : c.auv;
+  const bool mav = c.scenario == "mav";
+  const RobotConfig& robot = mav ? c.mav : c.auv;
   const double t0 = c.start_time;
   RayCaster caster(world_);
   const DriftModel drift(robot.drift, t0, end_, c.seed * 7919u + 11u);
-  const bool lidar_on = c.scenario == "mav";
+  const bool lidar_on = mav;
   LidarSimulator lidar(caster, c.lidar);
   const bool sonar_on = c.scenario == "auv";
   std::unique_ptr<SonarSimulator> sonar;
   if (sonar_on) sonar = std::make_unique<SonarSimulator>(caster, c.sonar);
-  const CameraConfig& camera_config = c.scenario == "mav" ? c.mav_camera : c.auv_camera;
-  const Eigen::Isometry3d base_T_camera = c.scenario == "mav" ? c.mav_T_camera : c.auvTCamera();
-  const double camera_rate = c.scenario == "mav" ? c.mav_camera_rate : c.auv_camera_rate;
+  const CameraConfig& camera_config = mav ? c.mav_camera : c.auv_camera;
+  const double camera_rate = mav ? c.mav_camera_rate : c.auv_camera_rate;
   std::unique_ptr<CameraRenderer> camera;
   if (camera_rate > 0) camera = std::make_unique<CameraRenderer>(caster, camera_config);
 
   auto bodyPose = [&](double t) { return trajectory_.state(t).pose; };
+  auto tilt = [&](double t) { return trajectory_.state(t).tilt; };
+  auto cameraPose = [&](double t) {
+    return bodyPose(t) * (mav ? c.mav_T_camera : c.auvTCamera(tilt(t)));
+  };
   const double sweep_period = 1.0 / c.lidar.rate;
   const double odom_period = 1.0 / robot.odometry_rate;
   // Event streams, each with its next stamp; the earliest goes first.
@@ -122,15 +137,14 @@ void SurveySimulator::run(SurveySink& sink, const std::function<void(double, dou
     if (t > end_ + eps) break;
     if (next_image <= std::min({next_odom, next_sweep, next_ping})) {
       caster.setState(earthTHull(world_, c.motion, t), waterLevel(world_, c.motion, t));
-      sink.cameraImage(
-          robot.name, t,
-          camera->render(bodyPose(t) * base_T_camera, c.seed * 3000017u + image_index));
+      sink.cameraImage(robot.name, t,
+                       camera->render(cameraPose(t), c.seed * 3000017u + image_index));
       ++image_index;
       next_image = t0 + image_index * image_period;
     } else if (next_ping <= next_odom && next_ping <= next_sweep) {
       caster.setState(earthTHull(world_, c.motion, t), waterLevel(world_, c.motion, t));
       const SonarPing ping =
-          sonar->ping(bodyPose(t) * c.auv_T_sonar, c.seed * 2000003u + ping_index);
+          sonar->ping(bodyPose(t) * c.auvTSonar(tilt(t)), c.seed * 2000003u + ping_index);
       sink.sonarPing(robot.name, t, ping);
       ++ping_index;
       next_ping = t0 + ping_index * ping_period;
@@ -140,6 +154,7 @@ void SurveySimulator::run(SurveySink& sink, const std::function<void(double, dou
           earthTHull(world_, c.motion, t).inverse() * earth_T_base;
       sink.groundTruth(robot.name, t, hull_T_base);
       sink.odometry(robot.name, t, drift.at(t) * earth_T_odom_.inverse() * earth_T_base);
+      if (!mav) sink.tiltUnit(robot.name, t, c.auvTTilt(tilt(t)));
       next_odom = t0 + std::round((t - t0) / odom_period + 1.0) * odom_period;
     } else {
       // The whole sweep must lie within the survey.

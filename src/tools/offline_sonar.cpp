@@ -125,8 +125,9 @@ int runSonar(const SonarOfflineOptions& options) {
                                      : ping.frame_id.substr(0, slash) + "/base_link";
         const std::optional<common::StampedPose> pose = given->at(ping.stamp, 0.05);
         if (!pose) throw tf2::LookupException("no pose in " + options.poses);
+        // The mount at the ping's stamp: a tilt unit or a pan head moves it.
         world_T_sonar = pose->transform() * tf2::transformToEigen(buffer.lookupTransform(
-                                                base, ping.frame_id, ros::Time(0)));
+                                                base, ping.frame_id, msg->header.stamp));
       } else {
         if (world.empty()) {
           // The root of the sonar frame's tree.

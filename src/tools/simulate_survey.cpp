@@ -34,6 +34,14 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({10.0, 20.0}));
   app.add_option("--cloud-spacing", cloud_spacing, "ground-truth cloud spacing, m")
       ->check(CLI::PositiveNumber);
+  app.add_option("--standoff", config.mission.standoff, "MAV: distance to the hull side, m")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--auv-standoff", config.mission.auv_standoff,
+                 "AUV: distance to the shell along its normal, m")
+      ->check(CLI::PositiveNumber);
+  bool level_sonar = false;
+  app.add_flag("--level-sonar", level_sonar,
+               "AUV: keep the tilt unit level (by default it pitches to meet the shell square)");
   app.add_option("--tide", config.motion.tide_amplitude, "tide amplitude, m");
   bool calm = false;
   app.add_flag("--calm", calm,
@@ -47,6 +55,7 @@ int main(int argc, char** argv) {
   app.add_flag("--quiet", quiet, "no progress output");
   CLI11_PARSE(app, argc, argv);
   if (calm) config.motion.stopWaves();
+  if (level_sonar) config.mission.auv_tilt_to_shell = false;
   config.tank.marker_id = config.hull.marker_id;
   try {
     std::vector<std::string> scenarios = {scenario};

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include <gtest/gtest.h>
+#include <octomap/OcTree.h>
 #include <rosbag/bag.h>
 #include <rosbag/view.h>
 #include <sensor_msgs/CameraInfo.h>
@@ -371,17 +372,21 @@ TEST(OfflineModelTsdf, FusesAlongGivenPosesIntoAMapWhoseSurfaceIsTheQuay) {
   EXPECT_LT(corrected_error, 0.5 * drift_error) << with_icp.output;
 }
 
+// On the second pass, 3 m deep, where the shell leans out 47 degrees over the
+// AUV and its tilt unit pitches the sonar up to meet it square.
 TEST(OfflineModelSonar, BuildsTheInspectionMapOfAnAuvBagOnTheTrueHull) {
   TempDir dir;
   sim::SurveyConfig c;
   c.world = "hull";
   c.scenario = "auv";
+  c.skip = 240.0;
   c.duration = 6.0;
   c.auv_camera_rate = 0.0;
   conversions::SurveyWriteOptions o;
   o.cloud_spacing = 2.0;
   o.quiet = true;
   const std::string bag = conversions::writeSurvey(c, dir.path(), o).bag_path;
+  ASSERT_LT(sim::SurveySimulator(c).trajectory().state(c.start_time + 3.0).tilt, -0.6);
   // Along the true poses: the map in `hull`, against the true hull.
   TempDir out;
   const ToolRun r = run("--pipeline sonar --bag " + bag + " --out " + out.path() + " --poses " +
@@ -391,15 +396,22 @@ TEST(OfflineModelSonar, BuildsTheInspectionMapOfAnAuvBagOnTheTrueHull) {
   const common::TriangleMesh cloud = common::readPly(out.file("sonar_cloud.ply"));
   ASSERT_GT(cloud.vertices.size(), 500u);
   const mesh::ClosestPointQuery truth(common::readPly(dir.file("ground_truth/mesh.ply")));
-  size_t within_5cm = 0, within_20cm = 0;
-  for (const Eigen::Vector3f& p : cloud.vertices.points) {
-    const mesh::ClosestPoint q = truth.closest(p.cast<double>(), 1.0);
-    within_5cm += q.found() && q.distance <= 0.05;
-    within_20cm += q.found() && q.distance <= 0.20;
+  const auto shareWithin = [&](const std::vector<Eigen::Vector3f>& points, double d) {
+    size_t k = 0;
+    for (const Eigen::Vector3f& p : points) k += truth.closest(p.cast<double>(), d).found();
+    return points.empty() ? 0.0 : double(k) / points.size();
+  };
+  // The figures: where the shell is square to the sonar, 90 % of the
+  // cloud within 0.05 m; 95 % within 0.20 m; 95 % of the voxels within one voxel.
+  EXPECT_GE(shareWithin(cloud.vertices.points, 0.05), 0.90);
+  EXPECT_GE(shareWithin(cloud.vertices.points, 0.20), 0.95);
+  octomap::OcTree tree(out.file("inspection_map.bt"));
+  std::vector<Eigen::Vector3f> voxels;
+  for (auto it = tree.begin_leafs(); it != tree.end_leafs(); ++it) {
+    if (tree.isNodeOccupied(*it)) voxels.emplace_back(it.getX(), it.getY(), it.getZ());
   }
-  const double n = static_cast<double>(cloud.vertices.size());
-  EXPECT_GE(within_20cm / n, 0.95);
-  EXPECT_GE(within_5cm / n, 0.85);
+  ASSERT_GT(voxels.size(), 20u);
+  EXPECT_GE(shareWithin(voxels, tree.getResolution()), 0.95);
   EXPECT_TRUE(test::fileExists(out.file("inspection_map.bt")));
   const std::string summary = test::readText(out.file("sonar_summary.json"));
   EXPECT_NE(summary.find("\"topic\": \"/auv/sonar/image\""), std::string::npos) << summary;

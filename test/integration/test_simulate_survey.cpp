@@ -9,6 +9,8 @@
 #include <sensor_msgs/CameraInfo.h>
 #include <sensor_msgs/Image.h>
 #include <sensor_msgs/PointCloud2.h>
+#include <tf2/buffer_core.h>
+#include <tf2_eigen/tf2_eigen.h>
 #include <tf2_msgs/TFMessage.h>
 
 #include <hull_modelling/ProjectedSonarImage.h>
@@ -198,10 +200,26 @@ TEST(SimulateSurvey, AuvBagHoldsSonarPingsAndUnderwaterImages) {
   EXPECT_EQ(r.pings, 11u);  // 10 Hz from 0 to 1 s
   EXPECT_EQ(r.images, 6u);  // 5 Hz
   rosbag::Bag bag(r.bag_path, rosbag::bagmode::Read);
+  // The tilt unit on /tf, the sonar and the camera on it in /tf_static.
+  tf2::BufferCore tf(ros::Duration(100.0));
+  for (const rosbag::MessageInstance& m :
+       rosbag::View(bag, rosbag::TopicQuery(std::vector<std::string>{"/tf", "/tf_static"}))) {
+    const auto msg = m.instantiate<tf2_msgs::TFMessage>();
+    ASSERT_TRUE(msg);
+    for (const auto& t : msg->transforms) tf.setTransform(t, "bag", m.getTopic() == "/tf_static");
+  }
+  const sim::SurveySimulator simulator(c);
   size_t pings = 0, images = 0;
   for (const rosbag::MessageInstance& m : rosbag::View(bag)) {
     if (const auto p = m.instantiate<hull_modelling::ProjectedSonarImage>()) {
       EXPECT_EQ(p->header.frame_id, "auv/sonar");
+      // Pitched up to face the shell, which leans out over the first pass.
+      const double tilt = simulator.trajectory().state(p->header.stamp.toSec()).tilt;
+      EXPECT_LT(tilt, -0.15);
+      const Eigen::Isometry3d base_T_sonar =
+          tf2::transformToEigen(tf.lookupTransform("auv/base_link", "auv/sonar", p->header.stamp));
+      EXPECT_TRUE(base_T_sonar.isApprox(c.auvTSonar(tilt), 1e-6));
+      EXPECT_FALSE(base_T_sonar.isApprox(c.auvTSonar(0.0), 1e-3));
       EXPECT_EQ(p->image.beam_count, 256u);
       EXPECT_EQ(p->beam_directions.size(), 256u);
       EXPECT_EQ(p->image.dtype, hull_modelling::SonarImageData::DTYPE_UINT8);

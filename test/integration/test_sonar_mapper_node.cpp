@@ -89,8 +89,9 @@ Status toStatus(const diagnostic_msgs::DiagnosticArray& a) {
 /// The simulated survey as the replay needs it.
 struct Replay {
   std::vector<geometry_msgs::TransformStamped> statics;
-  std::vector<geometry_msgs::TransformStamped> odom;  ///< auv/odom -> auv/base_link
-  std::vector<geometry_msgs::TransformStamped> hull;  ///< hull -> auv/odom, at the same stamps
+  std::vector<geometry_msgs::TransformStamped> odom;    ///< auv/odom -> auv/base_link
+  std::vector<geometry_msgs::TransformStamped> hull;    ///< hull -> auv/odom, at the same stamps
+  std::vector<geometry_msgs::TransformStamped> mounts;  ///< auv/base_link -> auv/sonar_tilt
   std::vector<Image> pings;
   std::string truth_path;  ///< the ship's mesh, in `hull`
 };
@@ -110,6 +111,10 @@ Replay readSurvey(const std::string& dir, const std::string& bag_path) {
     } else if (m.getTopic() == "/tf") {
       const tf2_msgs::TFMessage::ConstPtr msg = m.instantiate<tf2_msgs::TFMessage>();
       for (const geometry_msgs::TransformStamped& t : msg->transforms) {
+        if (t.header.frame_id != "auv/odom") {
+          r.mounts.push_back(t);  // the tilt unit, which the sonar rides
+          continue;
+        }
         // The truth at the same stamp (up to the rounding of either).
         const auto hull_T_base = truth.lower_bound(t.header.stamp - ros::Duration(1e-4));
         if (hull_T_base == truth.end() ||
@@ -224,12 +229,18 @@ class SonarMapperNode : public ::testing::Test {
     return waitForStatus([&](const Status& s) { return s.count("handled") >= count; });
   }
 
-  /// Publishes the odometry (and, with `hull`, hull -> auv/odom) up to `until` (s).
+  /// Publishes the odometry and the tilt unit (and, with `hull`, hull -> auv/odom)
+  /// up to `until` (s).
   static void publishTfUntil(double until, bool hull) {
     for (; next_odom_ < replay_->odom.size() &&
            replay_->odom[next_odom_].header.stamp.toSec() <= until;
          ++next_odom_) {
       tf_->sendTransform(replay_->odom[next_odom_]);
+    }
+    for (; next_mount_ < replay_->mounts.size() &&
+           replay_->mounts[next_mount_].header.stamp.toSec() <= until;
+         ++next_mount_) {
+      tf_->sendTransform(replay_->mounts[next_mount_]);
     }
     for (; hull && next_hull_ < replay_->hull.size() &&
            replay_->hull[next_hull_].header.stamp.toSec() <= until;
@@ -275,7 +286,7 @@ class SonarMapperNode : public ::testing::Test {
   static TempDir* dir_;
   static Replay* replay_;
   static mesh::ClosestPointQuery* truth_;
-  static size_t next_odom_, next_hull_;
+  static size_t next_odom_, next_hull_, next_mount_;
   static hull_modelling::test::SuiteSetup setup_;
 };
 
@@ -295,6 +306,7 @@ Replay* SonarMapperNode::replay_ = nullptr;
 mesh::ClosestPointQuery* SonarMapperNode::truth_ = nullptr;
 size_t SonarMapperNode::next_odom_ = 0;
 size_t SonarMapperNode::next_hull_ = 0;
+size_t SonarMapperNode::next_mount_ = 0;
 hull_modelling::test::SuiteSetup SonarMapperNode::setup_;
 
 }  // namespace

@@ -18,6 +18,9 @@ struct Waypoint {
   Eigen::Vector3d position = Eigen::Vector3d::Zero();
   double yaw = 0.0;   ///< rad, about z
   double hold = 0.0;  ///< s spent still at the waypoint after reaching it
+  /// rad, pitch of the robot's tilt unit (its sensors' mount; positive: down),
+  /// reached with the position
+  double tilt = 0.0;
 };
 
 /// Kinematic state of the body at a time.
@@ -26,6 +29,7 @@ struct BodyState {
   Eigen::Vector3d velocity = Eigen::Vector3d::Zero();      ///< in earth
   Eigen::Vector3d acceleration = Eigen::Vector3d::Zero();  ///< in earth
   double yaw_rate = 0.0;
+  double tilt = 0.0;  ///< rad, of the tilt unit (Waypoint::tilt)
 };
 
 /// Rest-to-rest minimum-jerk segments through the waypoints: position and yaw
@@ -66,6 +70,9 @@ struct MissionConfig {
   std::vector<double> depths = {1.5, 3.0};        ///< AUV: pass depths below the water, m
   double max_speed = 2.0;                         ///< MAV, m/s
   double auv_max_speed = 0.5;                     ///< m/s
+  /// AUV: pitch its tilt unit (sonar and camera) at each waypoint to look along
+  /// the shell's normal, as hull-inspection vehicles do; false: keep it level.
+  bool auv_tilt_to_shell = true;
   /// MAV: right after take-off, a look at the reference marker from this far
   /// (m, horizontally), this far round from its normal (rad), at `marker_look_rise`
   /// m above it, held for `marker_look_hold` s; a distance of 0 skips it.
@@ -86,14 +93,16 @@ WaypointTrajectory mavMission(const World& world, const HullWorldConfig& hull,
                               const TankWorldConfig& tank, const MissionConfig& mission,
                               double start_time);
 /// The AUV's mission in `earth`: on the ship, passes along the submerged
-/// starboard side at a constant distance from the shell; in a flooded tank,
+/// starboard side at a constant distance from the shell (along its normal, with
+/// the tilt unit pitched to face it, see MissionConfig::auv_tilt_to_shell); in a flooded tank,
 /// circles along the inner wall at the standoff (its flats, see makeTankWorld),
 /// facing it, once round at each depth, alternately anticlockwise and clockwise.
+/// The tilt unit sits `tilt_pivot_ahead` m ahead of the body's origin.
 /// Throws std::invalid_argument without water, or when the depths leave the water
 /// or, in the tank, reach its floor.
 WaypointTrajectory auvMission(const World& world, const HullWorldConfig& hull,
                               const TankWorldConfig& tank, const MissionConfig& mission,
-                              double start_time);
+                              double start_time, double tilt_pivot_ahead = 0.0);
 
 /// Drift of a robot's odometry: odom_T_base as reported = drift(t) * odom_T_base
 /// as true, where drift is a random walk in x, y, z and yaw. Deterministic for a seed.

@@ -50,10 +50,14 @@ struct SurveyConfig {
   Eigen::Isometry3d mav_T_lidar = Eigen::Isometry3d(Eigen::Translation3d(0.0, 0.0, 0.12));
 
   SonarConfig sonar;
+  /// The AUV's sonar with its tilt unit level. The unit (frame <robot>/sonar_tilt,
+  /// body axes, at the sonar) pitches the sonar and the camera about the body's
+  /// y axis (WaypointTrajectory's tilt, positive down).
   Eigen::Isometry3d auv_T_sonar = sonarMount(Eigen::Vector3d(0.45, 0.0, 0.0));
 
   /// Cameras: the MAV's looks ahead (the MAV faces the hull on its passes); the
-  /// AUV's sits above its sonar, aligned with it, `auv_camera_offset` higher.
+  /// AUV's sits above its sonar on the tilt unit, aligned with it,
+  /// `auv_camera_offset` higher (with the unit level).
   CameraConfig mav_camera = defaultCamera(false);
   CameraConfig auv_camera = defaultCamera(true);
   double mav_camera_rate = 1.0;  ///< images per second
@@ -64,8 +68,11 @@ struct SurveyConfig {
   LeicaSurveyConfig leica;
 
   static CameraConfig defaultCamera(bool underwater);
-  /// base_link_T_camera_optical of the AUV's camera.
-  Eigen::Isometry3d auvTCamera() const;
+  /// base_link_T_sonar_tilt: the AUV's tilt unit at a pitch (rad, positive down).
+  Eigen::Isometry3d auvTTilt(double tilt) const;
+  /// base_link_T_sonar and base_link_T_camera_optical of the AUV at a tilt.
+  Eigen::Isometry3d auvTSonar(double tilt = 0.0) const;
+  Eigen::Isometry3d auvTCamera(double tilt = 0.0) const;
 
   /// base_link_T_sonar for a sonar looking along the body's +x (sonar axes: z
   /// forward, x up, y right).
@@ -88,6 +95,14 @@ class SurveySink {
   /// The true pose hull_T_base.
   virtual void groundTruth(const std::string& robot, double stamp,
                            const Eigen::Isometry3d& hull_T_base) = 0;
+  /// The AUV's tilt unit, base_link_T_sonar_tilt (SurveyConfig::auvTTilt), with
+  /// each odometry message.
+  virtual void tiltUnit(const std::string& robot, double stamp,
+                        const Eigen::Isometry3d& base_T_tilt) {
+    (void)robot;
+    (void)stamp;
+    (void)base_T_tilt;
+  }
   /// An image of `robot`'s camera (frame <robot>/camera_optical).
   virtual void cameraImage(const std::string& robot, double stamp, const CameraImage& image) {
     (void)robot;

@@ -1,13 +1,17 @@
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <vector>
 
 #include <gtest/gtest.h>
 
+#include "hull_modelling/mesh/closest_point.h"
 #include "hull_modelling/sim/motion.h"
+#include "hull_modelling/sim/ray_caster.h"
 #include "hull_modelling/sim/survey.h"
 
 using namespace hull_modelling::sim;
+namespace mesh = hull_modelling::mesh;
 
 TEST(WaypointTrajectory, MinimumJerkSegmentsRespectTheLimits) {
   WaypointTrajectory::Limits limits;
@@ -69,17 +73,58 @@ TEST(Missions, MavTakesOffRastersTheStarboardSideAndLands) {
   EXPECT_LT(max_tilt, 0.2);
 }
 
+// Below the water the section curves in towards the keel, so the shell leans
+// out over the AUV (up to 17 degrees from the vertical where the first pass, 1.5
+// m deep, sees it; 47 at the second, 3 m deep). The AUV keeps its standoff from
+// the shell along the normal, and its tilt unit pitches the sonar up to meet the
+// shell square; asked to stay level, it keeps the standoff all the same.
 TEST(Missions, AuvFollowsTheSubmergedShellAtItsStandoff) {
   HullWorldConfig hull;
   const World world = makeHullWorld(hull);
+  const mesh::ClosestPointQuery shell(world.structure.mesh);  // in hull
+  const Eigen::Isometry3d& earth_T_hull = world.earth_T_hull;
+  const Eigen::Isometry3d hull_T_earth = earth_T_hull.inverse();
+  RayCaster caster(world);
+  caster.setState(earth_T_hull, world.water_level);
+  const SurveyConfig survey;
   MissionConfig mission;
   const TankWorldConfig tank;
-  const WaypointTrajectory t = auvMission(world, hull, tank, mission, 0.0);
-  for (double s = 0; s < t.endTime(); s += 1.0) {
-    const Eigen::Vector3d p = t.state(s).pose.translation();
-    EXPECT_LT(p.z(), -1.0);
-    const double gap = -hullHalfBreadth(hull, p.x(), p.z()) - p.y();
-    EXPECT_NEAR(gap, mission.auv_standoff, 0.1);
+  for (const bool tilt : {true, false}) {
+    mission.auv_tilt_to_shell = tilt;
+    const WaypointTrajectory t =
+        auvMission(world, hull, tank, mission, 0.0, survey.auv_T_sonar.translation().x());
+    double steepest = 0.0;
+    for (double s = 0; s < t.endTime(); s += 1.0) {
+      const BodyState b = t.state(s);
+      const Eigen::Vector3d p = b.pose.translation();
+      EXPECT_LT(p.z(), -1.0);
+      const mesh::ClosestPoint c = shell.closest(hull_T_earth * p, 3.0);
+      ASSERT_TRUE(c.found()) << s;
+      EXPECT_NEAR(c.distance, mission.auv_standoff, 0.1) << s;
+      const Eigen::Isometry3d sonar = hull_T_earth * b.pose * survey.auvTSonar(b.tilt);
+      // The sonar's axis meets the shell square in the ship's cross-section (the
+      // shell's facets are 0.225 m high: their slopes step by up to 8 degrees).
+      const Eigen::Vector3d axis = sonar.linear().col(2);  // the sonar looks along its z
+      EXPECT_NEAR(axis.x(), 0.0, 1e-9) << s;
+      // (1 cm off the stations, where a ray along a facet edge may slip through.)
+      const RayHit hit =
+          caster.cast(earth_T_hull * (sonar.translation() + Eigen::Vector3d(0.01, 0, 0)),
+                      earth_T_hull.linear() * axis, 0.0, 3.0);
+      ASSERT_TRUE(hit.hit && hit.on_structure) << s;
+      const Eigen::Vector3d in = -(hull_T_earth.linear() * hit.normal);  // into the shell
+      const double pitch = std::atan2(-axis.z(), std::abs(axis.y()));
+      if (tilt) {
+        EXPECT_NEAR(pitch, std::atan2(-in.z(), std::abs(in.y())), 5.0 * M_PI / 180.0) << s;
+      } else {
+        EXPECT_NEAR(pitch, 0.0, 1e-9) << s;
+      }
+      steepest = std::min(steepest, b.tilt);
+    }
+    if (tilt) {
+      EXPECT_LT(steepest, -40.0 * M_PI / 180.0);  // up
+    } else {
+      EXPECT_EQ(steepest, 0.0);
+    }
   }
   // A dry tank has no water for it.
   EXPECT_THROW(auvMission(makeTankWorld(tank), hull, tank, mission, 0.0), std::invalid_argument);

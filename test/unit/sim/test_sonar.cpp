@@ -259,7 +259,9 @@ TEST(SonarWall, InnerWallOfTheFloodedTankAlongTheMission) {
   ASSERT_NEAR(expected, 0.55, 1e-12);
   int pings = 0;
   for (double s = 0.0; s < t.endTime(); s += 37.0, ++pings) {
-    const Eigen::Isometry3d earth_T_sonar = t.state(s).pose * survey.auv_T_sonar;
+    const BodyState body = t.state(s);
+    EXPECT_EQ(body.tilt, 0.0);  // the wall is vertical
+    const Eigen::Isometry3d earth_T_sonar = body.pose * survey.auvTSonar(body.tilt);
     const SonarPing p = sonar.ping(earth_T_sonar, 11 + pings);
     size_t centre = 0;
     for (size_t b = 0; b < p.beam_count; ++b) {

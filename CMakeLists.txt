@@ -605,6 +605,24 @@ if(TARGET test_offline_model)
 endif()
 # --- end of module: sonar
 
+# --- module: fusion (the sonar's scale for monocular visual odometry)
+add_library(hull_modelling_fusion
+  src/fusion/beam_projection.cpp
+  src/fusion/scale_estimator.cpp
+)
+target_include_directories(hull_modelling_fusion PUBLIC include)
+target_link_libraries(hull_modelling_fusion PUBLIC hull_modelling_frames)
+install(TARGETS hull_modelling_fusion
+  ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+hull_modelling_add_test(test_fusion
+  SOURCES
+    test/unit/fusion/test_beam_projection.cpp
+    test/unit/fusion/test_scale_estimator.cpp
+  LIBS hull_modelling_fusion hull_modelling_sim)
+# --- end of module: fusion
+
 # --- the replay of a simulated MAV bag through the nodes (README, "Replaying a bag")
 if(CATKIN_ENABLE_TESTING)
   add_rostest_gtest(test_replay test/integration/replay.test test/integration/test_replay.cpp)

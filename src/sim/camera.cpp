@@ -228,6 +228,38 @@ Eigen::Vector3f paintedSteel(const SteelLook& look, float s, float t, float fp, 
   return c * (1.0f + 0.7f * grime);
 }
 
+// The shell below the waterline as a hull is found in service: antifouling
+// paint under a film of slime in ragged patches, and barnacles (a pale shell
+// ring round a dark opening, 3 to 9 mm across) in clusters.
+Eigen::Vector3f underwaterHull(float s, float t, bool vertical, float fp, uint32_t seed) {
+  SteelLook look;
+  look.paint = Eigen::Vector3f(0.30f, 0.12f, 0.09f);
+  look.rust = 0.3f;
+  look.vertical = vertical;
+  Eigen::Vector3f c = paintedSteel(look, s, t, fp, seed);
+  const Eigen::Vector3f slime(0.22f, 0.24f, 0.12f);
+  c = mixColour(c, slime, 0.8f * smoothStep(-0.1f, 0.25f, fractal(s, t, 0.6f, 6, fp, seed + 51u)));
+  const float cluster = smoothStep(-0.2f, 0.4f, gradientNoise(s / 0.5f, t / 0.5f, seed + 53u));
+  if (cluster > 0.0f && detail(0.006f, fp) > 0.0f) {
+    const float cell = 0.03f;
+    const int32_t ci = floorInt(s / cell);
+    const int32_t cj = floorInt(t / cell);
+    const uint32_t h = hashCell(ci, cj, seed + 55u);
+    if (unitFloat(h) < 0.6f * cluster) {
+      const uint32_t h2 = scramble(h);
+      const float radius = 0.0015f + 0.003f * unitFloat(h2);
+      const float room = cell - 2.2f * radius;
+      const float cs = (ci + 0.5f) * cell + room * (unitFloat(scramble(h2)) - 0.5f);
+      const float ct = (cj + 0.5f) * cell + room * (unitFloat(scramble(h2 + 1u)) - 0.5f);
+      const float d = std::sqrt((s - cs) * (s - cs) + (t - ct) * (t - ct));
+      const float tone = 0.45f + 0.5f * unitFloat(scramble(h2 + 2u));  // weathered to fresh
+      c = mixColour(c, tone * Eigen::Vector3f(0.75f, 0.72f, 0.62f), discCoverage(d, radius, fp));
+      c = mixColour(c, Eigen::Vector3f(0.05f, 0.05f, 0.04f), discCoverage(d, 0.4f * radius, fp));
+    }
+  }
+  return c;
+}
+
 Eigen::Vector3f superstructure(float s, float t, bool vertical, float fp, uint32_t seed) {
   SteelLook look;
   look.paint = Eigen::Vector3f(0.72f, 0.72f, 0.68f);
@@ -311,6 +343,9 @@ Eigen::Vector3f surfaceAlbedo(Material material, const Eigen::Vector3d& point,
       // Offset so that no weld seams cross behind the marker at the origin of `hull`.
       look.paint = Eigen::Vector3f(0.12f, 0.14f, 0.17f);
       return paintedSteel(look, s + 3.0f, t + 0.7f, fp, seed);
+    case Material::kUnderwaterHull:
+      // The same plates and seams as above the water.
+      return underwaterHull(s + 3.0f, t + 0.7f, vertical, fp, seed);
     case Material::kDeck:
       look.paint = Eigen::Vector3f(0.17f, 0.25f, 0.19f);
       look.rust = 0.6f;

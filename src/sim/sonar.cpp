@@ -57,6 +57,7 @@ size_t dtypeSize(SonarDtype dtype) { return dtype == SonarDtype::kFloat32 ? 4 : 
 float acousticStrength(Material m) {
   switch (m) {
     case Material::kHull:
+    case Material::kUnderwaterHull:
       return 1.0f;  // steel plate
     case Material::kDeck:
     case Material::kSuperstructure:

@@ -39,6 +39,8 @@ const char* materialName(Material m) {
       return "marker";
     case Material::kWater:
       return "water";
+    case Material::kUnderwaterHull:
+      return "underwater hull";
   }
   return "unknown";
 }
@@ -67,6 +69,8 @@ float materialReflectivity(Material m) {
       return 0.8f;
     case Material::kWater:
       return 0.02f;
+    case Material::kUnderwaterHull:
+      return 0.25f;
   }
   return 0.3f;
 }
@@ -256,9 +260,11 @@ World makeHullWorld(const HullWorldConfig& c) {
   for (int j = 0; j < nl; ++j) {
     for (int i = 0; i < ns; ++i) {
       const int a = j * (ns + 1) + i, bb = a + 1, cc = a + ns + 2, d = a + ns + 1;
-      // Outward normals: +y on the port side, -y on the starboard side.
-      b.quad(port[a], port[d], port[cc], port[bb], Material::kHull);
-      b.quad(stbd[a], stbd[bb], stbd[cc], stbd[d], Material::kHull);
+      // Outward normals: +y on the port side, -y on the starboard side. Below
+      // the waterline the shell is fouled (the quad across it is not).
+      const Material m = levelZ(j + 1) <= 1e-9 ? Material::kUnderwaterHull : Material::kHull;
+      b.quad(port[a], port[d], port[cc], port[bb], m);
+      b.quad(stbd[a], stbd[bb], stbd[cc], stbd[d], m);
     }
   }
   for (int i = 0; i < ns; ++i) {

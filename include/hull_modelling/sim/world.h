@@ -30,6 +30,9 @@ enum class Material : uint8_t {
   kPipe,
   kMarker,  ///< the reference AprilTag plate
   kWater,   ///< only reported by ray casting, never part of a mesh
+  /// The ship's shell below the waterline: antifouling paint under slime and
+  /// barnacles (what the AUV's camera sees).
+  kUnderwaterHull,
 };
 const char* materialName(Material m);
 /// Diffuse LiDAR reflectivity in [0, 1] of each material.

@@ -12,6 +12,7 @@
 
 #include "hull_modelling/sim/camera.h"
 #include "hull_modelling/sim/ray_caster.h"
+#include "hull_modelling/sim/survey.h"
 #include "hull_modelling/sim/world.h"
 
 using namespace hull_modelling::sim;
@@ -359,6 +360,36 @@ TEST(CameraTexture, HullViewIsRichInCorners) {
   EXPECT_TRUE(findCorners(sky, 25.0).empty());
 }
 
+// Below the waterline the shell is fouled: its surface holds far more fine
+// detail (barnacles 3 to 9 mm across, slime edges) than the painted shell above
+// the water: the mean step of the albedo between samples 1 mm apart, over a
+// 2 x 0.5 m stretch of each, seen from 0.6 m (1 mm pixels).
+TEST(CameraTexture, TheFouledShellBelowTheWaterHoldsFineDetail) {
+  const World world = makeHullWorld();
+  RayCaster caster(world);
+  auto detail = [&](double z) {
+    const RayHit h = caster.cast(Eigen::Vector3d(6, -30, z), Eigen::Vector3d::UnitY(), 0, 100);
+    EXPECT_TRUE(h.hit);
+    double sum = 0.0;
+    int n = 0;
+    for (double t = 0.0; t < 0.5; t += 0.01) {
+      float last = -1.0f;
+      for (double x = 0.0; x < 2.0; x += 0.001) {
+        const Eigen::Vector3d p = h.local_point + Eigen::Vector3d(x, 0.0, t);
+        const float v = surfaceAlbedo(h.material, p, -Eigen::Vector3d::UnitY(), 0.001).mean();
+        if (last >= 0.0f) sum += std::abs(v - last), ++n;
+        last = v;
+      }
+    }
+    return std::make_pair(h.material, sum / n);
+  };
+  const auto [below, fouled] = detail(-2.5);
+  const auto [above, painted] = detail(2.0);
+  EXPECT_EQ(below, Material::kUnderwaterHull);
+  EXPECT_EQ(above, Material::kHull);
+  EXPECT_GT(fouled, 1.6 * painted);  // 2.0 here
+}
+
 TEST(CameraTexture, PatternIsFixedToTheSurface) {
   // Two views of the hull side from 0.5 m apart along the ship, both facing it
   // squarely: a patch around the same surface point looks the same in both.
@@ -475,7 +506,7 @@ TEST(CameraUnderwater, DarkerAndBluerWithDistanceThanInAir) {
   // A point on the hull 2 m below the still water, 10 m forward of midships.
   const RayHit side = caster.cast(Eigen::Vector3d(10, -30, -2), Eigen::Vector3d::UnitY(), 0, 100);
   ASSERT_TRUE(side.hit);
-  ASSERT_EQ(side.material, Material::kHull);
+  ASSERT_EQ(side.material, Material::kUnderwaterHull);
   CameraConfig air;
   air.encoding = "rgb8";
   air.noise_sigma = 0.0;

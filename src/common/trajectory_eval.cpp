@@ -7,7 +7,7 @@ namespace hull_modelling {
 namespace common {
 
 TrajectoryError absoluteTrajectoryError(const Trajectory& estimate, const Trajectory& reference,
-                                        bool align) {
+                                        bool align, bool with_scale) {
   TrajectoryError e;
   std::vector<Eigen::Vector3d> est, ref;
   for (const StampedPose& p : estimate.poses()) {
@@ -25,11 +25,15 @@ TrajectoryError absoluteTrajectoryError(const Trajectory& estimate, const Trajec
       a.col(i) = est[i];
       b.col(i) = ref[i];
     }
-    e.alignment = Eigen::Isometry3d(Eigen::umeyama(a, b, false));
+    const Eigen::Matrix4d t = Eigen::umeyama(a, b, with_scale);
+    e.scale = with_scale ? t.block<3, 1>(0, 0).norm() : 1.0;
+    e.alignment.linear() = t.block<3, 3>(0, 0) / e.scale;
+    e.alignment.translation() = t.block<3, 1>(0, 3);
   }
   double sum2 = 0.0, sum = 0.0;
   for (size_t i = 0; i < est.size(); ++i) {
-    const double d = (e.alignment * est[i] - ref[i]).norm();
+    const double d =
+        (e.alignment.linear() * (e.scale * est[i]) + e.alignment.translation() - ref[i]).norm();
     sum2 += d * d;
     sum += d;
     e.max = std::max(e.max, d);

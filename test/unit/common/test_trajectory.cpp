@@ -4,6 +4,7 @@
 
 #include "hull_modelling/common/error.h"
 #include "hull_modelling/common/trajectory.h"
+#include "hull_modelling/common/trajectory_eval.h"
 #include "test_support.h"
 
 using namespace hull_modelling::common;
@@ -95,4 +96,30 @@ TEST(Trajectory, TransformAndBack) {
   EXPECT_NEAR(q.rotation.angularDistance(p.rotation), 0.0, 1e-12);
   const Eigen::Vector3d x = p.transform() * Eigen::Vector3d(1, 0, 0);
   EXPECT_TRUE(x.isApprox(Eigen::Vector3d(1 + std::cos(0.7), 2 + std::sin(0.7), -1)));
+}
+
+// An estimate that is the reference scaled by 0.5, turned 90 degrees about z
+// and moved: the rigid alignment leaves the scale error, the similarity one
+// finds 2 and no error.
+TEST(TrajectoryError, TheSimilarityAlignmentFindsTheScale) {
+  using hull_modelling::common::StampedPose;
+  using hull_modelling::common::Trajectory;
+  Trajectory reference, estimate;
+  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
+  t.linear() = Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  t.translation() = Eigen::Vector3d(1, 2, 3);
+  for (int i = 0; i < 20; ++i) {
+    const Eigen::Vector3d p(0.3 * i, std::sin(0.3 * i), 0.1 * i);
+    reference.push_back(StampedPose::fromTransform(i, Eigen::Isometry3d(Eigen::Translation3d(p))));
+    estimate.push_back(
+        StampedPose::fromTransform(i, Eigen::Isometry3d(Eigen::Translation3d(t * (0.5 * p)))));
+  }
+  const auto rigid = hull_modelling::common::absoluteTrajectoryError(estimate, reference);
+  EXPECT_GT(rigid.rmse, 0.5);
+  EXPECT_EQ(rigid.scale, 1.0);
+  const auto similar =
+      hull_modelling::common::absoluteTrajectoryError(estimate, reference, true, true);
+  EXPECT_NEAR(similar.scale, 2.0, 1e-9);
+  EXPECT_LT(similar.rmse, 1e-9);
+  EXPECT_NEAR(similar.path_length, rigid.path_length, 1e-12);
 }

@@ -37,6 +37,7 @@
 
 #include "bench_support.h"
 #include "hull_modelling/mesh/closest_point.h"
+#include "hull_modelling/sim/auv_recording.h"
 #include "hull_modelling/sim/basic_worlds.h"
 #include "hull_modelling/sim/ray_caster.h"
 #include "hull_modelling/sim/sonar.h"
@@ -120,25 +121,6 @@ bool runCase(const std::string& name, int beams, int bins, sim::SonarDtype dtype
   return met;
 }
 
-// The AUV's pings, true poses and tilt unit.
-class AuvRecorder : public sim::SurveySink {
- public:
-  void lidarSweep(const std::string&, const common::PointCloud&) override {}
-  void odometry(const std::string&, double, const Eigen::Isometry3d&) override {}
-  void groundTruth(const std::string&, double stamp,
-                   const Eigen::Isometry3d& hull_T_base) override {
-    truth.push_back(common::StampedPose::fromTransform(stamp, hull_T_base));
-  }
-  void tiltUnit(const std::string&, double stamp, const Eigen::Isometry3d& base_T_tilt) override {
-    tilt.push_back(common::StampedPose::fromTransform(stamp, base_T_tilt));
-  }
-  void sonarPing(const std::string&, double stamp, const sim::SonarPing& ping) override {
-    pings.emplace_back(stamp, ping);
-  }
-  std::vector<std::pair<double, sim::SonarPing>> pings;
-  common::Trajectory truth, tilt;
-};
-
 struct MapScores {
   double precision = 0.0, completeness = 0.0;
 };
@@ -177,26 +159,22 @@ MapScores scoreMap(const sonar::InspectionMap& map, const mesh::ClosestPointQuer
 // One AUV survey; `label` names its rows. Without targets its rows are information.
 bool runSurvey(const std::string& label, sim::SurveyConfig config, bool targets = true) {
   const std::string p = "sonar." + label + ".";
-  config.scenario = "auv";
   config.auv_camera_rate = 0.0;
-  sim::SurveySimulator simulator(config);
-  AuvRecorder rec;
-  simulator.run(rec);
-  const mesh::ClosestPointQuery truth(simulator.world().structure.mesh);
+  const sim::AuvRecording rec(config);
+  const sim::World world = sim::makeWorld(rec.config());
+  const mesh::ClosestPointQuery truth(world.structure.mesh);
   std::printf("%s: %zu pings over %.0f s\n", label.c_str(), rec.pings.size(),
               rec.pings.empty() ? 0.0 : rec.pings.back().first - rec.pings.front().first);
 
-  const Eigen::Isometry3d tilt_T_sonar = config.auvTTilt(0.0).inverse() * config.auvTSonar();
   sonar::SonarMapper ours;
   sonar::InspectionMap naive_map;
   size_t n = 0, near = 0, square = 0, square_near = 0, naive_n = 0, naive_near = 0;
   std::vector<Eigen::Vector3f> swath;
   std::unordered_set<uint64_t> swath_cells;
   for (const auto& [stamp, sim_ping] : rec.pings) {
-    const std::optional<common::StampedPose> base = rec.truth.at(stamp, 0.05);
-    const std::optional<common::StampedPose> tilt = rec.tilt.at(stamp, 0.05);
-    if (!base || !tilt) continue;
-    const Eigen::Isometry3d hull_T_sonar = base->transform() * tilt->transform() * tilt_T_sonar;
+    const std::optional<Eigen::Isometry3d> pose = rec.hullTSonar(stamp);
+    if (!pose) continue;
+    const Eigen::Isometry3d& hull_T_sonar = *pose;
     const sonar::Ping ping = sim::toSonarPing(sim_ping);
     const sonar::PingResult r = ours.process(ping, hull_T_sonar);
     const Eigen::Vector3d up = hull_T_sonar.linear().col(0);  // the sonar's x
@@ -205,7 +183,7 @@ bool runSurvey(const std::string& label, sim::SurveyConfig config, bool targets 
       ++n;
       near += c.found() && c.distance <= 0.20;
       if (!c.found()) continue;
-      const common::TriangleMesh& m = simulator.world().structure.mesh;
+      const common::TriangleMesh& m = world.structure.mesh;
       const Eigen::Vector3i& t = m.triangles[c.triangle];
       const Eigen::Vector3d a = m.vertices.points[t[0]].cast<double>();
       const Eigen::Vector3d normal = (m.vertices.points[t[1]].cast<double>() - a)

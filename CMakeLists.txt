@@ -608,10 +608,12 @@ endif()
 # --- module: fusion (the sonar's scale for monocular visual odometry)
 add_library(hull_modelling_fusion
   src/fusion/beam_projection.cpp
+  src/fusion/mono_odometry.cpp
   src/fusion/scale_estimator.cpp
 )
 target_include_directories(hull_modelling_fusion PUBLIC include)
-target_link_libraries(hull_modelling_fusion PUBLIC hull_modelling_frames)
+target_link_libraries(hull_modelling_fusion PUBLIC hull_modelling_frames
+  PRIVATE Ceres::ceres opencv_core opencv_imgproc opencv_features2d opencv_calib3d)
 install(TARGETS hull_modelling_fusion
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
@@ -619,7 +621,10 @@ install(TARGETS hull_modelling_fusion
 hull_modelling_add_test(test_fusion
   SOURCES
     test/unit/fusion/test_beam_projection.cpp
+    test/unit/fusion/test_mono_odometry.cpp
     test/unit/fusion/test_scale_estimator.cpp
+  LIBS hull_modelling_fusion hull_modelling_sim)
+hull_modelling_add_benchmark(fusion SOURCES bench/bench_fusion.cpp
   LIBS hull_modelling_fusion hull_modelling_sim)
 # --- end of module: fusion
 

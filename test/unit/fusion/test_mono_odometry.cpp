@@ -1,0 +1,119 @@
+#include <cmath>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "hull_modelling/common/trajectory_eval.h"
+#include "hull_modelling/fusion/mono_odometry.h"
+#include "hull_modelling/sim/auv_recording.h"
+
+namespace hm = hull_modelling;
+using hm::fusion::MonoFrame;
+using hm::fusion::MonoOdometry;
+using hm::fusion::TrackingState;
+
+namespace {
+
+// 16 s of the AUV's camera along the fouled hull, 1.5 m deep (5 images a
+// second; sonar pings, which these tests do not need, rarely).
+const hm::sim::AuvRecording& recording() {
+  static const hm::sim::AuvRecording rec([] {
+    hm::sim::SurveyConfig c;
+    c.world = "hull";
+    c.duration = 16.0;
+    c.seed = 3;
+    c.sonar.rate = 0.5;
+    return c;
+  }());
+  return rec;
+}
+
+}  // namespace
+
+// It initialises once, tracks every later image, and its trajectory, up to
+// scale, follows the true camera: after a similarity alignment within 1 % of
+// the distance travelled. Each tracked feature's point projects onto its pixel.
+TEST(MonoOdometry, FollowsTheTrueCameraUpToScale) {
+  const hm::sim::AuvRecording& rec = recording();
+  const hm::frames::CameraModel camera = rec.cameraModel();
+  MonoOdometry vo(camera);
+  hm::common::Trajectory estimate, truth;
+  size_t maps = 0, tracked = 0, after_first = 0, features = 0;
+  for (const auto& [stamp, image] : rec.images) {
+    const MonoFrame f = vo.track(hm::sim::AuvRecording::gray(image), stamp);
+    maps += f.new_map;
+    if (maps > 0) ++after_first;
+    if (!f.has_pose) continue;
+    ASSERT_EQ(f.map_id, 1u);
+    ++tracked;
+    estimate.push_back(hm::common::StampedPose::fromTransform(stamp, f.world_T_camera));
+    truth.push_back(hm::common::StampedPose::fromTransform(stamp, *rec.hullTCamera(stamp)));
+    EXPECT_GE(f.features.size(), 25u) << stamp;
+    for (const hm::fusion::TrackedFeature& t : f.features) {
+      ASSERT_GT(t.point.z(), 0.0);
+      // Within the inlier threshold (2.5 times it after a keyframe's adjustment).
+      EXPECT_LE((camera.project(t.point) - t.pixel).norm(), 2.5 * vo.config().reprojection_px)
+          << stamp;
+      ++features;
+    }
+  }
+  EXPECT_EQ(maps, 1u);
+  EXPECT_EQ(tracked, after_first);
+  EXPECT_GT(tracked, rec.images.size() * 9 / 10);
+  const hm::common::TrajectoryError e =
+      hm::common::absoluteTrajectoryError(estimate, truth, true, true);
+  EXPECT_GT(e.path_length, 3.0);
+  EXPECT_LT(e.rmse, 0.01 * e.path_length) << e.rmse << " m over " << e.path_length << " m";
+  EXPECT_GT(features, 100 * tracked);
+}
+
+// Blank images (the lamp off, the camera in open water) cannot be tracked: a
+// few in a row lose the map, and the images after them start a new one.
+TEST(MonoOdometry, LosesTheMapOnBlankImagesAndStartsANewOne) {
+  const hm::sim::AuvRecording& rec = recording();
+  MonoOdometry vo(rec.cameraModel());
+  hm::frames::GrayImage blank = hm::sim::AuvRecording::gray(rec.images.front().second);
+  std::fill(blank.data.begin(), blank.data.end(), 40);
+  EXPECT_EQ(vo.track(blank, 0.0).state, TrackingState::kInitializing);
+  std::vector<MonoFrame> frames;
+  size_t k = 0;
+  for (; k < rec.images.size() && frames.size() < 30; ++k) {
+    frames.push_back(
+        vo.track(hm::sim::AuvRecording::gray(rec.images[k].second), rec.images[k].first));
+  }
+  ASSERT_TRUE(frames.back().has_pose);
+  ASSERT_EQ(frames.back().map_id, 1u);
+  const double t = rec.images[k - 1].first;
+  MonoFrame lost;
+  for (int i = 1; i <= vo.config().lost_frames; ++i) {
+    lost = vo.track(blank, t + 0.01 * i);
+    EXPECT_EQ(lost.state, TrackingState::kLost);
+    EXPECT_FALSE(lost.has_pose);
+    EXPECT_TRUE(lost.features.empty());
+  }
+  bool again = false;
+  for (; k < rec.images.size() && !again; ++k) {
+    const MonoFrame f =
+        vo.track(hm::sim::AuvRecording::gray(rec.images[k].second), rec.images[k].first);
+    if (f.new_map) {
+      again = true;
+      EXPECT_EQ(f.map_id, 2u);
+      EXPECT_TRUE(f.has_pose);
+    }
+  }
+  EXPECT_TRUE(again);
+}
+
+TEST(MonoOdometry, RefusesImagesOfAnotherSizeAndBadConfigs) {
+  const hm::sim::AuvRecording& rec = recording();
+  MonoOdometry vo(rec.cameraModel());
+  hm::frames::GrayImage small;
+  small.width = 320;
+  small.height = 240;
+  small.data.assign(320 * 240, 0);
+  EXPECT_THROW(vo.track(small, 0.0), std::invalid_argument);
+  hm::fusion::MonoOdometryConfig bad;
+  bad.window = 1;
+  EXPECT_THROW(MonoOdometry(rec.cameraModel(), bad), std::invalid_argument);
+  EXPECT_THROW(MonoOdometry(hm::frames::CameraModel()), std::invalid_argument);
+}

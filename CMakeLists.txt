@@ -610,9 +610,10 @@ add_library(hull_modelling_fusion
   src/fusion/beam_projection.cpp
   src/fusion/mono_odometry.cpp
   src/fusion/scale_estimator.cpp
+  src/fusion/sonar_camera_scale.cpp
 )
 target_include_directories(hull_modelling_fusion PUBLIC include)
-target_link_libraries(hull_modelling_fusion PUBLIC hull_modelling_frames
+target_link_libraries(hull_modelling_fusion PUBLIC hull_modelling_frames hull_modelling_sonar
   PRIVATE Ceres::ceres opencv_core opencv_imgproc opencv_features2d opencv_calib3d)
 install(TARGETS hull_modelling_fusion
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}

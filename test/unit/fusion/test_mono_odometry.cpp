@@ -1,11 +1,15 @@
 #include <cmath>
+#include <random>
+#include <utility>
 #include <vector>
 
 #include <gtest/gtest.h>
 
 #include "hull_modelling/common/trajectory_eval.h"
 #include "hull_modelling/fusion/mono_odometry.h"
+#include "hull_modelling/fusion/sonar_camera_scale.h"
 #include "hull_modelling/sim/auv_recording.h"
+#include "hull_modelling/sim/sonar_ping.h"
 
 namespace hm = hull_modelling;
 using hm::fusion::MonoFrame;
@@ -26,6 +30,20 @@ const hm::sim::AuvRecording& recording() {
     return c;
   }());
   return rec;
+}
+
+// The odometry's frames over the recording.
+const std::vector<std::pair<double, MonoFrame>>& odometry() {
+  static const std::vector<std::pair<double, MonoFrame>> frames = [] {
+    const hm::sim::AuvRecording& rec = recording();
+    MonoOdometry vo(rec.cameraModel());
+    std::vector<std::pair<double, MonoFrame>> out;
+    for (const auto& [stamp, image] : rec.images) {
+      out.emplace_back(stamp, vo.track(hm::sim::AuvRecording::gray(image), stamp));
+    }
+    return out;
+  }();
+  return frames;
 }
 
 }  // namespace
@@ -116,4 +134,62 @@ TEST(MonoOdometry, RefusesImagesOfAnotherSizeAndBadConfigs) {
   bad.window = 1;
   EXPECT_THROW(MonoOdometry(rec.cameraModel(), bad), std::invalid_argument);
   EXPECT_THROW(MonoOdometry(hm::frames::CameraModel()), std::invalid_argument);
+}
+
+// The sonar's returns matched to the odometry's features give its scale: with
+// a fifth of the returns made outliers, the estimate at the end lies within 2 %
+// of the scale of the similarity aligning the odometry's last 5 s to the truth.
+// A ping with no frame near it, or a new map, leaves no estimate to use.
+TEST(SonarCameraScale, GivesTheOdometrysScaleDespiteOutliers) {
+  const hm::sim::AuvRecording& rec = recording();
+  const auto& frames = odometry();
+  const hm::sim::SurveyConfig& c = rec.config();
+  hm::fusion::SonarCameraScaleConfig config;
+  config.vertical_aperture = c.sonar.vertical_aperture;
+  hm::fusion::SonarCameraScale fusion(rec.cameraModel(), c.auvTCamera().inverse() * c.auvTSonar(),
+                                      config);
+  // Before any frame: nothing to match.
+  const hm::fusion::ScaleUpdate none =
+      fusion.addPing(hm::sim::toSonarPing(rec.pings.front().second, rec.pings.front().first));
+  EXPECT_FALSE(none.used);
+  EXPECT_FALSE(none.estimate.valid);
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(0.0, 1.0), anywhere(0.3, 5.0);
+  size_t next = 0, matched = 0;
+  for (const auto& [stamp, sim_ping] : rec.pings) {
+    for (; next < frames.size() && frames[next].first <= stamp; ++next) {
+      fusion.addFrame(frames[next].first, frames[next].second);
+    }
+    const hm::fusion::ScaleUpdate up =
+        fusion.addPing(hm::sim::toSonarPing(sim_ping, stamp), [&](auto* returns) {
+          for (auto& r : *returns) {
+            if (u(rng) < 0.2) r.range = anywhere(rng);
+          }
+        });
+    matched += up.matches;
+  }
+  EXPECT_GT(matched, 25 * rec.pings.size());  // of some 40 per ping
+  const hm::fusion::ScaleEstimate e = fusion.estimate();
+  ASSERT_TRUE(e.valid);
+  EXPECT_GT(e.rejected, e.used / 10);
+  hm::common::Trajectory last, truth;
+  const double end = frames.back().first;
+  for (const auto& [stamp, f] : frames) {
+    if (!f.has_pose || stamp < end - 5.0) continue;
+    last.push_back(hm::common::StampedPose::fromTransform(stamp, f.world_T_camera));
+    truth.push_back(hm::common::StampedPose::fromTransform(stamp, *rec.hullTCamera(stamp)));
+  }
+  const double true_scale = hm::common::absoluteTrajectoryError(last, truth, true, true).scale;
+  EXPECT_NEAR(e.scale / true_scale, 1.0, 0.02) << e.scale << " against " << true_scale;
+  const auto metric = fusion.metricPose();
+  ASSERT_TRUE(metric);
+  EXPECT_NEAR(metric->translation().norm(),
+              e.scale * frames.back().second.world_T_camera.translation().norm(), 1e-9);
+  // A new map of the odometry: its frames restart the window.
+  MonoFrame other = frames.back().second;
+  other.map_id = 2;
+  fusion.addFrame(end + 0.2, other);
+  const hm::fusion::ScaleUpdate after =
+      fusion.addPing(hm::sim::toSonarPing(rec.pings.back().second, end + 0.2));
+  EXPECT_EQ(after.estimate.resets, e.resets + 1);
 }

@@ -72,23 +72,13 @@ class BagSink : public sim::SurveySink {
 
   void odometry(const std::string& robot, double stamp,
                 const Eigen::Isometry3d& odom_T_base) override {
-    tf2_msgs::TFMessage msg;
-    msg.transforms.push_back(
-        stampedTransform(stamp, robot + "/odom", robot + "/base_link", odom_T_base));
-    ros::Time t;
-    t.fromSec(stamp);
-    bag_->write("/tf", t, msg);
+    const ros::Time t = writeTf(stamp, robot + "/odom", robot + "/base_link", odom_T_base);
     odom_.push_back(common::StampedPose::fromTransform(t.toSec(), odom_T_base));
   }
 
   void tiltUnit(const std::string& robot, double stamp,
                 const Eigen::Isometry3d& base_T_tilt) override {
-    tf2_msgs::TFMessage msg;
-    msg.transforms.push_back(
-        stampedTransform(stamp, robot + "/base_link", robot + "/sonar_tilt", base_T_tilt));
-    ros::Time t;
-    t.fromSec(stamp);
-    bag_->write("/tf", t, msg);
+    writeTf(stamp, robot + "/base_link", robot + "/sonar_tilt", base_T_tilt);
   }
 
   void groundTruth(const std::string& robot, double stamp,
@@ -155,6 +145,17 @@ class BagSink : public sim::SurveySink {
   common::Trajectory truth_, odom_;
 
  private:
+  // One transform on /tf; its stamp as the bag has it.
+  ros::Time writeTf(double stamp, const std::string& parent, const std::string& child,
+                    const Eigen::Isometry3d& transform) {
+    tf2_msgs::TFMessage msg;
+    msg.transforms.push_back(stampedTransform(stamp, parent, child, transform));
+    ros::Time t;
+    t.fromSec(stamp);
+    bag_->write("/tf", t, msg);
+    return t;
+  }
+
   rosbag::Bag* bag_;
 };
 

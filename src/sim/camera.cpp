@@ -125,6 +125,33 @@ struct SteelLook {
   bool vertical = true;       // streaks run down only on vertical faces
 };
 
+// A disc at most in each square cell of `cell` metres, present with
+// `probability`, of radius r0 + dr u, placed at random within the cell.
+struct CellDisc {
+  bool present = false;
+  float distance = 0.0f;  ///< from (s, t) to its centre
+  float radius = 0.0f;
+  uint32_t hash = 0;  ///< for more of its random properties
+};
+
+CellDisc cellDisc(float s, float t, float cell, uint32_t seed, float probability, float r0,
+                  float dr) {
+  CellDisc disc;
+  const int32_t ci = floorInt(s / cell);
+  const int32_t cj = floorInt(t / cell);
+  const uint32_t h = hashCell(ci, cj, seed);
+  if (!(unitFloat(h) < probability)) return disc;
+  const uint32_t h2 = scramble(h);
+  disc.present = true;
+  disc.hash = h2;
+  disc.radius = r0 + dr * unitFloat(h2);
+  const float room = cell - 2.2f * disc.radius;
+  const float cs = (ci + 0.5f) * cell + room * (unitFloat(scramble(h2)) - 0.5f);
+  const float ct = (cj + 0.5f) * cell + room * (unitFloat(scramble(h2 + 1u)) - 0.5f);
+  disc.distance = std::sqrt((s - cs) * (s - cs) + (t - ct) * (t - ct));
+  return disc;
+}
+
 Eigen::Vector3f paintedSteel(const SteelLook& look, float s, float t, float fp, uint32_t seed) {
   const Eigen::Vector3f primer(0.50f, 0.49f, 0.45f);
   const Eigen::Vector3f rust(0.52f, 0.26f, 0.09f);
@@ -173,22 +200,12 @@ Eigen::Vector3f paintedSteel(const SteelLook& look, float s, float t, float fp, 
 
   // Spots, at most one per 0.25 m cell: rust blooms, chips showing primer, dark pits.
   if (look.rust > 0.0f) {
-    const float cell = 0.25f;
-    const int32_t ci = floorInt(s / cell);
-    const int32_t cj = floorInt(t / cell);
-    const uint32_t h = hashCell(ci, cj, seed + 31u);
-    if (unitFloat(h) < 0.65f * look.rust) {
-      const uint32_t h2 = scramble(h);
-      const float radius = 0.015f + 0.035f * unitFloat(h2);
-      const float room = cell - 2.2f * radius;
-      const float cs = (ci + 0.5f) * cell + room * (unitFloat(scramble(h2)) - 0.5f);
-      const float ct = (cj + 0.5f) * cell + room * (unitFloat(scramble(h2 + 1u)) - 0.5f);
-      const float d = std::sqrt((s - cs) * (s - cs) + (t - ct) * (t - ct));
-      const float cover = discCoverage(d, radius, fp);
+    const CellDisc spot = cellDisc(s, t, 0.25f, seed + 31u, 0.65f * look.rust, 0.015f, 0.035f);
+    if (spot.present) {
+      const float cover = discCoverage(spot.distance, spot.radius, fp);
       if (cover > 0.0f) {
-        const uint32_t kind = (h2 >> 3) % 3u;
-        const Eigen::Vector3f& spot = kind == 0 ? rust : (kind == 1 ? primer : pit);
-        c = mixColour(c, spot, cover);
+        const uint32_t kind = (spot.hash >> 3) % 3u;
+        c = mixColour(c, kind == 0 ? rust : (kind == 1 ? primer : pit), cover);
       }
     }
   }
@@ -196,19 +213,8 @@ Eigen::Vector3f paintedSteel(const SteelLook& look, float s, float t, float fp, 
   // Fine pitting, seen only from close by.
   const float close = detail(0.02f, fp);
   if (look.rust > 0.0f && close > 0.0f) {
-    const float cell = 0.06f;
-    const int32_t ci = floorInt(s / cell);
-    const int32_t cj = floorInt(t / cell);
-    const uint32_t h = hashCell(ci, cj, seed + 37u);
-    if (unitFloat(h) < 0.4f) {
-      const uint32_t h2 = scramble(h);
-      const float radius = 0.003f + 0.006f * unitFloat(h2);
-      const float room = cell - 2.2f * radius;
-      const float cs = (ci + 0.5f) * cell + room * (unitFloat(scramble(h2)) - 0.5f);
-      const float ct = (cj + 0.5f) * cell + room * (unitFloat(scramble(h2 + 1u)) - 0.5f);
-      const float d = std::sqrt((s - cs) * (s - cs) + (t - ct) * (t - ct));
-      c *= 1.0f - 0.6f * close * discCoverage(d, radius, fp);
-    }
+    const CellDisc p = cellDisc(s, t, 0.06f, seed + 37u, 0.4f, 0.003f, 0.006f);
+    if (p.present) c *= 1.0f - 0.6f * close * discCoverage(p.distance, p.radius, fp);
   }
 
   // Weld seams on the plate grid: a light bead in a darker heat-affected band.
@@ -241,20 +247,13 @@ Eigen::Vector3f underwaterHull(float s, float t, bool vertical, float fp, uint32
   c = mixColour(c, slime, 0.8f * smoothStep(-0.1f, 0.25f, fractal(s, t, 0.6f, 6, fp, seed + 51u)));
   const float cluster = smoothStep(-0.2f, 0.4f, gradientNoise(s / 0.5f, t / 0.5f, seed + 53u));
   if (cluster > 0.0f && detail(0.006f, fp) > 0.0f) {
-    const float cell = 0.03f;
-    const int32_t ci = floorInt(s / cell);
-    const int32_t cj = floorInt(t / cell);
-    const uint32_t h = hashCell(ci, cj, seed + 55u);
-    if (unitFloat(h) < 0.6f * cluster) {
-      const uint32_t h2 = scramble(h);
-      const float radius = 0.0015f + 0.003f * unitFloat(h2);
-      const float room = cell - 2.2f * radius;
-      const float cs = (ci + 0.5f) * cell + room * (unitFloat(scramble(h2)) - 0.5f);
-      const float ct = (cj + 0.5f) * cell + room * (unitFloat(scramble(h2 + 1u)) - 0.5f);
-      const float d = std::sqrt((s - cs) * (s - cs) + (t - ct) * (t - ct));
-      const float tone = 0.45f + 0.5f * unitFloat(scramble(h2 + 2u));  // weathered to fresh
-      c = mixColour(c, tone * Eigen::Vector3f(0.75f, 0.72f, 0.62f), discCoverage(d, radius, fp));
-      c = mixColour(c, Eigen::Vector3f(0.05f, 0.05f, 0.04f), discCoverage(d, 0.4f * radius, fp));
+    const CellDisc b = cellDisc(s, t, 0.03f, seed + 55u, 0.6f * cluster, 0.0015f, 0.003f);
+    if (b.present) {
+      const float tone = 0.45f + 0.5f * unitFloat(scramble(b.hash + 2u));  // weathered to fresh
+      c = mixColour(c, tone * Eigen::Vector3f(0.75f, 0.72f, 0.62f),
+                    discCoverage(b.distance, b.radius, fp));
+      c = mixColour(c, Eigen::Vector3f(0.05f, 0.05f, 0.04f),
+                    discCoverage(b.distance, 0.4f * b.radius, fp));
     }
   }
   return c;

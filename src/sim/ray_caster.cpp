@@ -32,6 +32,9 @@ namespace {
 RTCScene buildScene(RTCDevice device, const WorldPart& part) {
   RTCScene scene = rtcNewScene(device);
   rtcSetSceneBuildQuality(scene, RTC_BUILD_QUALITY_HIGH);
+  // Watertight intersection: a ray along an edge that two triangles share hits
+  // one of them (the default, faster test lets a few slip through between).
+  rtcSetSceneFlags(scene, RTC_SCENE_FLAG_ROBUST);
   if (!part.mesh.triangles.empty()) {
     RTCGeometry geometry = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_TRIANGLE);
     const auto& points = part.mesh.vertices.points;

@@ -153,10 +153,25 @@ class MeshBuilder {
   // A parametric surface f(u, v) over [0,1]^2 sampled nu x nv cells.
   void surface(const std::function<Eigen::Vector3d(double, double)>& f, int nu, int nv, Material m,
                bool flip = false) {
+    // A surface that closes on itself (a cylinder's u = 1 is its u = 0) shares
+    // the seam's vertices: two rows of vertices a rounding error apart leave a
+    // crack that rays slip through.
+    auto closes = [&](double u0, double v0, double u1, double v1) {
+      return (f(u0, v0) - f(u1, v1)).norm() < 1e-6;
+    };
+    const bool closed_u = nu > 1 && closes(0.0, 0.0, 1.0, 0.0) && closes(0.0, 1.0, 1.0, 1.0);
+    const bool closed_v = nv > 1 && closes(0.0, 0.0, 0.0, 1.0) && closes(1.0, 0.0, 1.0, 1.0);
     std::vector<int> idx((nu + 1) * (nv + 1));
     for (int j = 0; j <= nv; ++j) {
-      for (int i = 0; i <= nu; ++i)
-        idx[j * (nu + 1) + i] = vertex(f(double(i) / nu, double(j) / nv));
+      for (int i = 0; i <= nu; ++i) {
+        if (closed_u && i == nu) {
+          idx[j * (nu + 1) + i] = idx[j * (nu + 1)];
+        } else if (closed_v && j == nv) {
+          idx[j * (nu + 1) + i] = idx[i];
+        } else {
+          idx[j * (nu + 1) + i] = vertex(f(double(i) / nu, double(j) / nv));
+        }
+      }
     }
     for (int j = 0; j < nv; ++j) {
       for (int i = 0; i < nu; ++i) {
@@ -440,7 +455,8 @@ World makeTankWorld(const TankWorldConfig& c) {
   const int apex = b.vertex({0, 0, H + 0.1 * R});
   std::vector<int> rim(n);
   for (int i = 0; i < n; ++i) {
-    const double phi = 2.0 * M_PI * i / n;
+    // The wall's top row, to the last bit, so the roof meets it without a gap.
+    const double phi = 2.0 * M_PI * (double(i) / n);
     rim[i] = b.vertex({R * std::cos(phi), R * std::sin(phi), H});
   }
   for (int i = 0; i < n; ++i) b.triangle(rim[i], rim[(i + 1) % n], apex, Material::kDeck);

@@ -107,6 +107,27 @@ TEST(TankWorld, WallAtTheRadius) {
 
 // The flooded tank: water up to 16 m inside the wall's flats (15 cos(1 deg)),
 // which stands still (no tide) as does the tank; the wall seen from inside.
+// The wall closes on itself at phi = 0 (earth (15, 0)) without a crack: rays
+// in the plane y = 0, where the MAV's LiDAR scans while it faces the tank
+// from its start, all meet the wall there, and none reaches the far side.
+TEST(TankWorld, TheWallsSeamLetsNoRayThrough) {
+  const TankWorldConfig config;
+  const World w = makeTankWorld(config);
+  RayCaster caster(w);
+  const double flats = config.radius * std::cos(M_PI / config.segments);
+  int through = 0, rays = 0;
+  for (double z = 0.5; z < 19.5; z += 0.001) {
+    for (const double slope : {-0.3, 0.0, 0.3}) {
+      const Eigen::Vector3d dir = Eigen::Vector3d(-1.0, 0.0, slope).normalized();
+      const RayHit h = caster.cast(Eigen::Vector3d(38.0, 0.0, z - 23.0 * slope), dir, 0.0, 100.0);
+      ++rays;
+      through += !h.hit || h.point.x() < flats - 0.01;
+    }
+  }
+  EXPECT_GT(rays, 50000);
+  EXPECT_EQ(through, 0);
+}
+
 TEST(TankWorld, FloodedInsideOnly) {
   TankWorldConfig config;
   config.fill_level = 16.0;

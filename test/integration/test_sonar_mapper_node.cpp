@@ -232,21 +232,38 @@ class SonarMapperNode : public ::testing::Test {
   /// Publishes the odometry and the tilt unit (and, with `hull`, hull -> auv/odom)
   /// up to `until` (s).
   static void publishTfUntil(double until, bool hull) {
+    // One message per odometry stamp, with the tilt unit and hull of that
+    // stamp: a burst of one message per transform overflows tf's queue.
     for (; next_odom_ < replay_->odom.size() &&
            replay_->odom[next_odom_].header.stamp.toSec() <= until;
          ++next_odom_) {
-      tf_->sendTransform(replay_->odom[next_odom_]);
+      const ros::Time stamp = replay_->odom[next_odom_].header.stamp;
+      std::vector<geometry_msgs::TransformStamped> batch = {replay_->odom[next_odom_]};
+      for (; next_mount_ < replay_->mounts.size() &&
+             replay_->mounts[next_mount_].header.stamp <= stamp;
+           ++next_mount_) {
+        batch.push_back(replay_->mounts[next_mount_]);
+      }
+      for (; hull && next_hull_ < replay_->hull.size() &&
+             replay_->hull[next_hull_].header.stamp <= stamp;
+           ++next_hull_) {
+        batch.push_back(replay_->hull[next_hull_]);
+      }
+      tf_->sendTransform(batch);
     }
+    // What is left up to `until` (hull for odometry sent before), in one more.
+    std::vector<geometry_msgs::TransformStamped> rest;
     for (; next_mount_ < replay_->mounts.size() &&
            replay_->mounts[next_mount_].header.stamp.toSec() <= until;
          ++next_mount_) {
-      tf_->sendTransform(replay_->mounts[next_mount_]);
+      rest.push_back(replay_->mounts[next_mount_]);
     }
     for (; hull && next_hull_ < replay_->hull.size() &&
            replay_->hull[next_hull_].header.stamp.toSec() <= until;
          ++next_hull_) {
-      tf_->sendTransform(replay_->hull[next_hull_]);
+      rest.push_back(replay_->hull[next_hull_]);
     }
+    if (!rest.empty()) tf_->sendTransform(rest);
   }
 
   /// Publishes a ping and waits until the node has handled it; the status then.

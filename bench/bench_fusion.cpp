@@ -9,8 +9,10 @@
 // Scale, with 20 % of the acoustic returns made outliers (a range anywhere
 // from 0.3 to 5 m) and the odometry's scale made to jump by 25 % halfway:
 //   targets: the estimate within 2 % of the true scale from 10 s on (the true
-//   scale at a time: that of the similarity aligning the odometry's last 5 s
-//   to the truth); the jump followed (within 2 % again) in 3 s; the metric
+//   scale at a time: that of the similarity aligning the odometry's last 5 s,
+//   or more while the camera moved less than 1 m, to the truth); the jump
+//   followed (within 2 % of the true scale just before it times the jump) in
+//   3 s; the metric
 //   trajectory, rigidly aligned (no scale fitted), within 3 % of the distance;
 //   the scale update (matching and estimate, the sonar's detection apart)
 //   under 1 ms per ping. Beside it, the odometry without the jump and with the
@@ -38,22 +40,32 @@ namespace hm = hull_modelling;
 
 namespace {
 
-// The true scale at t: the scale of the similarity that best aligns the
-// odometry's camera positions of the 5 s up to t (on t's side of the jump) to
-// the true ones, the span the estimate's window sees; 0 where the camera moved
-// less than 1 m in that time.
+// The true scale at t: that of the similarity aligning the odometry's camera
+// positions of the last 5 s up to t to the true ones (the span the estimate's
+// window sees), or of as many more seconds, up to 15, as the camera needs to
+// have moved 1 m; on t's side of the jump. 0 when it moved less.
 double trueScale(const std::vector<std::pair<double, hm::fusion::MonoFrame>>& frames,
                  const hm::common::Trajectory& truth, double t, double jump_time, double jump) {
-  hm::common::Trajectory window;
-  for (const auto& [stamp, f] : frames) {
-    if (!f.has_pose || stamp > t || stamp < t - 5.0 || (stamp < jump_time) != (t < jump_time)) {
-      continue;
+  std::vector<const std::pair<double, hm::fusion::MonoFrame>*> back;
+  double moved = 0.0;
+  for (auto it = frames.rbegin(); it != frames.rend(); ++it) {
+    const double stamp = it->first;
+    if (!it->second.has_pose || stamp > t) continue;
+    if ((stamp < jump_time) != (t < jump_time) || t - stamp > 15.0) break;
+    if (!back.empty()) {
+      moved += (truth.at(stamp)->translation - truth.at(back.back()->first)->translation).norm();
     }
-    window.push_back(hm::common::StampedPose::fromTransform(stamp, f.world_T_camera));
+    back.push_back(&*it);
+    if (t - stamp >= 5.0 && moved >= 1.0) break;
+  }
+  if (moved < 1.0 || back.size() < 10) return 0.0;
+  hm::common::Trajectory window;
+  for (auto it = back.rbegin(); it != back.rend(); ++it) {
+    window.push_back(
+        hm::common::StampedPose::fromTransform((*it)->first, (*it)->second.world_T_camera));
   }
   const hm::common::TrajectoryError e =
       hm::common::absoluteTrajectoryError(window, truth, true, true);
-  if (e.matched < 10 || e.path_length < 1.0) return 0.0;
   // After the jump the odometry's distances shrink by `jump`: its scale grows.
   return e.scale * (t >= jump_time ? jump : 1.0);
 }
@@ -80,7 +92,8 @@ bool scaleChain(const std::string& p, const hm::sim::AuvRecording& rec,
   };
   size_t next_frame = 0;
   std::vector<double> update_ms;
-  double worst = 0.0, followed = -1.0, before_jump = 0.0;
+  double worst = 0.0, followed = -1.0;
+  const double before = trueScale(vo, truth, jump_time - 1e-3, jump_time, jump);
   bool after_jump_ok = false;
   hm::common::Trajectory metric;
   double used = 0, pings = 0;
@@ -111,11 +124,10 @@ bool scaleChain(const std::string& p, const hm::sim::AuvRecording& rec,
     if (!(truth_scale > 0) && !(stamp >= jump_time && !after_jump_ok)) continue;
     const double error = truth_scale > 0 ? std::abs(up.estimate.scale / truth_scale - 1.0) : 0.0;
     if (stamp < jump_time && stamp >= start + 10.0) worst = std::max(worst, error);
-    // The jump is followed once the estimate is within 2 % of the scale before
-    // it times the jump (the odometry's own scale changes little in seconds).
-    if (stamp < jump_time) before_jump = truth_scale;
-    if (stamp >= jump_time && !after_jump_ok && before_jump > 0 &&
-        std::abs(up.estimate.scale / (before_jump * jump) - 1.0) <= 0.02) {
+    // The jump is followed from the first ping after it within 2 % of the true
+    // scale just before it times the jump.
+    if (stamp >= jump_time && !after_jump_ok && before > 0 &&
+        std::abs(up.estimate.scale / (before * jump) - 1.0) <= 0.02) {
       after_jump_ok = true;
       followed = stamp - jump_time;
     }

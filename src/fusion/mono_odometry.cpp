@@ -104,7 +104,7 @@ double median(std::vector<double> v) {
   return v[h];
 }
 
-// The midpoint-free linear triangulation of one point seen in two cameras.
+// The linear (DLT) triangulation of a point seen along a ray in each of two cameras.
 bool triangulate(const Eigen::Isometry3d& a_T_w, const Eigen::Isometry3d& b_T_w,
                  const Eigen::Vector3d& ray_a, const Eigen::Vector3d& ray_b, Eigen::Vector3d* x) {
   Eigen::Matrix4d m;

@@ -6,20 +6,6 @@
 namespace hull_modelling {
 namespace fusion {
 
-namespace {
-
-Eigen::Isometry3d interpolate(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b, double f) {
-  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
-  t.linear() = Eigen::Quaterniond(a.linear())
-                   .slerp(f, Eigen::Quaterniond(b.linear()))
-                   .normalized()
-                   .toRotationMatrix();
-  t.translation() = (1.0 - f) * a.translation() + f * b.translation();
-  return t;
-}
-
-}  // namespace
-
 void SonarCameraScaleConfig::validate() const {
   estimator.validate();
   if (!(vertical_aperture > 0 && vertical_aperture < M_PI)) {
@@ -57,7 +43,7 @@ void SonarCameraScale::addFrame(double stamp, const MonoFrame& frame) {
     frames_.clear();
     map_id_ = frame.map_id;
   }
-  frames_.push_back(Keyed{stamp, frame.world_T_camera});
+  frames_.push_back(common::StampedPose::fromTransform(stamp, frame.world_T_camera));
   while (frames_.size() > 3) frames_.pop_front();
   points_.clear();
   points_.reserve(frame.features.size());
@@ -66,30 +52,30 @@ void SonarCameraScale::addFrame(double stamp, const MonoFrame& frame) {
 
 std::optional<Eigen::Isometry3d> SonarCameraScale::cameraAt(double stamp) const {
   if (frames_.empty()) return std::nullopt;
-  const Keyed& last = frames_.back();
+  const common::StampedPose& last = frames_.back();
   if (stamp > last.stamp) {
     if (stamp - last.stamp > config_.max_extrapolation) return std::nullopt;
-    if (frames_.size() < 2)
-      return stamp - last.stamp < 1e-6 ? std::optional(last.world_T_camera) : std::nullopt;
+    if (frames_.size() < 2) {
+      return stamp - last.stamp < 1e-6 ? std::optional(last.transform()) : std::nullopt;
+    }
     // Ahead of the last frame along the motion since the one before.
-    const Keyed& prev = frames_[frames_.size() - 2];
+    const common::StampedPose& prev = frames_[frames_.size() - 2];
     const double f = (stamp - prev.stamp) / (last.stamp - prev.stamp);
-    const Eigen::Isometry3d step = prev.world_T_camera.inverse() * last.world_T_camera;
+    const Eigen::Isometry3d step = prev.transform().inverse() * last.transform();
     const Eigen::AngleAxisd r(step.linear());
     Eigen::Isometry3d scaled = Eigen::Isometry3d::Identity();
     scaled.linear() = Eigen::AngleAxisd(r.angle() * f, r.axis()).toRotationMatrix();
     scaled.translation() = f * step.translation();
-    return prev.world_T_camera * scaled;
+    return prev.transform() * scaled;
   }
   for (size_t i = frames_.size(); i-- > 1;) {
-    const Keyed& a = frames_[i - 1];
-    const Keyed& b = frames_[i];
+    const common::StampedPose& a = frames_[i - 1];
+    const common::StampedPose& b = frames_[i];
     if (stamp >= a.stamp && stamp <= b.stamp) {
-      return interpolate(a.world_T_camera, b.world_T_camera,
-                         (stamp - a.stamp) / (b.stamp - a.stamp));
+      return common::interpolate(a, b, (stamp - a.stamp) / (b.stamp - a.stamp)).transform();
     }
   }
-  if (frames_.front().stamp - stamp <= 1e-6) return frames_.front().world_T_camera;
+  if (frames_.front().stamp - stamp <= 1e-6) return frames_.front().transform();
   return std::nullopt;
 }
 
@@ -132,7 +118,7 @@ ScaleUpdate SonarCameraScale::addPing(
 std::optional<Eigen::Isometry3d> SonarCameraScale::metricPose() const {
   const ScaleEstimate& e = estimator_.estimate();
   if (frames_.empty() || !e.valid) return std::nullopt;
-  Eigen::Isometry3d t = frames_.back().world_T_camera;
+  Eigen::Isometry3d t = frames_.back().transform();
   t.translation() *= e.scale;
   return t;
 }

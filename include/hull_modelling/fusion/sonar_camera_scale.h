@@ -18,6 +18,7 @@
 
 #include <Eigen/Geometry>
 
+#include "hull_modelling/common/trajectory.h"
 #include "hull_modelling/frames/camera_model.h"
 #include "hull_modelling/fusion/beam_projection.h"
 #include "hull_modelling/fusion/mono_odometry.h"
@@ -71,10 +72,6 @@ class SonarCameraScale {
   void reset();
 
  private:
-  struct Keyed {
-    double stamp;
-    Eigen::Isometry3d world_T_camera;
-  };
   /// The camera at `stamp` from the frames kept.
   std::optional<Eigen::Isometry3d> cameraAt(double stamp) const;
 
@@ -83,8 +80,8 @@ class SonarCameraScale {
   BeamProjector projector_;
   sonar::PingDetector detector_;
   ScaleEstimator estimator_;
-  std::deque<Keyed> frames_;             ///< the last few, for the camera at a ping
-  std::vector<Eigen::Vector3d> points_;  ///< the last frame's features, in the map frame
+  std::deque<common::StampedPose> frames_;  ///< world_T_camera of the last few frames
+  std::vector<Eigen::Vector3d> points_;     ///< the last frame's features, in the map frame
   uint32_t map_id_ = 0;
 };
 

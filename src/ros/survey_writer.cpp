@@ -328,10 +328,9 @@ void writeGroundTruth(const sim::SurveyConfig& config, const sim::World& world,
   auv_config.scenario = "auv";
   if (sim::makeWorld(auv_config).has_water) auv.add("earth_T_odom", odomFrame("auv"));
   // The tilt unit moves: base_link -> sonar_tilt is on /tf.
-  const Eigen::Isometry3d tilt_T_base = config.auvTTilt(0.0).inverse();
   auv.add("base_link_T_sonar_tilt_level", poseJson(config.auvTTilt(0.0)))
-      .add("sonar_tilt_T_sonar", poseJson(tilt_T_base * config.auvTSonar()))
-      .add("sonar_tilt_T_camera_optical", poseJson(tilt_T_base * config.auvTCamera()))
+      .add("sonar_tilt_T_sonar", poseJson(config.tiltTSonar()))
+      .add("sonar_tilt_T_camera_optical", poseJson(config.tiltTCamera()))
       .add("camera", intrinsicsJson(config.auv_camera));
   const Eigen::Vector3d& grid = config.leica.grid_origin;
   JsonObject extrinsics;
@@ -388,12 +387,10 @@ SurveyWriteResult writeSurvey(const sim::SurveyConfig& config, const std::string
                                          robot + "/camera_optical", config.mav_T_camera));
     } else {
       // The sonar and the camera ride the tilt unit (base_link -> sonar_tilt on /tf).
-      const Eigen::Isometry3d tilt_T_base = config.auvTTilt(0.0).inverse();
       statics.push_back(stampedTransform(config.start_time, robot + "/sonar_tilt", robot + "/sonar",
-                                         tilt_T_base * config.auvTSonar()));
+                                         config.tiltTSonar()));
       statics.push_back(stampedTransform(config.start_time, robot + "/sonar_tilt",
-                                         robot + "/camera_optical",
-                                         tilt_T_base * config.auvTCamera()));
+                                         robot + "/camera_optical", config.tiltTCamera()));
     }
     writeStatic(&bag, config.start_time, statics);
     BagSink sink(&bag);

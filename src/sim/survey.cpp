@@ -43,13 +43,19 @@ Eigen::Isometry3d SurveyConfig::auvTTilt(double tilt) const {
          Eigen::AngleAxisd(tilt, Eigen::Vector3d::UnitY());
 }
 
+Eigen::Isometry3d SurveyConfig::tiltTSonar() const { return auvTTilt(0.0).inverse() * auv_T_sonar; }
+
+Eigen::Isometry3d SurveyConfig::tiltTCamera() const {
+  return auvTTilt(0.0).inverse() *
+         forwardOpticalMount(auv_T_sonar.translation() + Eigen::Vector3d(0, 0, auv_camera_offset));
+}
+
 Eigen::Isometry3d SurveyConfig::auvTSonar(double tilt) const {
-  return auvTTilt(tilt) * auvTTilt(0.0).inverse() * auv_T_sonar;
+  return auvTTilt(tilt) * tiltTSonar();
 }
 
 Eigen::Isometry3d SurveyConfig::auvTCamera(double tilt) const {
-  return auvTTilt(tilt) * auvTTilt(0.0).inverse() *
-         forwardOpticalMount(auv_T_sonar.translation() + Eigen::Vector3d(0, 0, auv_camera_offset));
+  return auvTTilt(tilt) * tiltTCamera();
 }
 
 World makeWorld(const SurveyConfig& config) {
@@ -117,9 +123,13 @@ void SurveySimulator::run(SurveySink& sink, const std::function<void(double, dou
   if (camera_rate > 0) camera = std::make_unique<CameraRenderer>(caster, camera_config);
 
   auto bodyPose = [&](double t) { return trajectory_.state(t).pose; };
-  auto tilt = [&](double t) { return trajectory_.state(t).tilt; };
   auto cameraPose = [&](double t) {
-    return bodyPose(t) * (mav ? c.mav_T_camera : c.auvTCamera(tilt(t)));
+    const BodyState b = trajectory_.state(t);
+    return b.pose * (mav ? c.mav_T_camera : c.auvTCamera(b.tilt));
+  };
+  auto sonarPose = [&](double t) {
+    const BodyState b = trajectory_.state(t);
+    return b.pose * c.auvTSonar(b.tilt);
   };
   const double sweep_period = 1.0 / c.lidar.rate;
   const double odom_period = 1.0 / robot.odometry_rate;
@@ -143,18 +153,18 @@ void SurveySimulator::run(SurveySink& sink, const std::function<void(double, dou
       next_image = t0 + image_index * image_period;
     } else if (next_ping <= next_odom && next_ping <= next_sweep) {
       caster.setState(earthTHull(world_, c.motion, t), waterLevel(world_, c.motion, t));
-      const SonarPing ping =
-          sonar->ping(bodyPose(t) * c.auvTSonar(tilt(t)), c.seed * 2000003u + ping_index);
+      const SonarPing ping = sonar->ping(sonarPose(t), c.seed * 2000003u + ping_index);
       sink.sonarPing(robot.name, t, ping);
       ++ping_index;
       next_ping = t0 + ping_index * ping_period;
     } else if (next_odom <= next_sweep) {
-      const Eigen::Isometry3d earth_T_base = bodyPose(t);
+      const BodyState body = trajectory_.state(t);
+      const Eigen::Isometry3d& earth_T_base = body.pose;
       const Eigen::Isometry3d hull_T_base =
           earthTHull(world_, c.motion, t).inverse() * earth_T_base;
       sink.groundTruth(robot.name, t, hull_T_base);
       sink.odometry(robot.name, t, drift.at(t) * earth_T_odom_.inverse() * earth_T_base);
-      if (!mav) sink.tiltUnit(robot.name, t, c.auvTTilt(tilt(t)));
+      if (!mav) sink.tiltUnit(robot.name, t, c.auvTTilt(body.tilt));
       next_odom = t0 + std::round((t - t0) / odom_period + 1.0) * odom_period;
     } else {
       // The whole sweep must lie within the survey.

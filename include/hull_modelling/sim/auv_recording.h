@@ -68,10 +68,10 @@ class AuvRecording : public SurveySink {
   /// hull_T_sonar and hull_T_camera_optical at a stamp of the survey; nullopt
   /// outside it.
   std::optional<Eigen::Isometry3d> hullTSonar(double stamp) const {
-    return onTiltUnit(stamp, config_.auvTTilt(0.0).inverse() * config_.auvTSonar());
+    return onTiltUnit(stamp, config_.tiltTSonar());
   }
   std::optional<Eigen::Isometry3d> hullTCamera(double stamp) const {
-    return onTiltUnit(stamp, config_.auvTTilt(0.0).inverse() * config_.auvTCamera());
+    return onTiltUnit(stamp, config_.tiltTCamera());
   }
 
   std::vector<std::pair<double, SonarPing>> pings;

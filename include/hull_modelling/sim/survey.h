@@ -70,6 +70,9 @@ struct SurveyConfig {
   static CameraConfig defaultCamera(bool underwater);
   /// base_link_T_sonar_tilt: the AUV's tilt unit at a pitch (rad, positive down).
   Eigen::Isometry3d auvTTilt(double tilt) const;
+  /// sonar_tilt_T_sonar and sonar_tilt_T_camera_optical: the sensors on the unit.
+  Eigen::Isometry3d tiltTSonar() const;
+  Eigen::Isometry3d tiltTCamera() const;
   /// base_link_T_sonar and base_link_T_camera_optical of the AUV at a tilt.
   Eigen::Isometry3d auvTSonar(double tilt = 0.0) const;
   Eigen::Isometry3d auvTCamera(double tilt = 0.0) const;

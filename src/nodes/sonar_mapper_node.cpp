@@ -64,7 +64,7 @@ class SonarMapperNode {
     // map message being built never holds them up; the callback only hands a ping
     // to the worker, so pings are dropped (and counted) by the slot, not the queue.
     ros::SubscribeOptions options = ros::SubscribeOptions::create<Image>(
-        "sonar", 50, [this](const Image::ConstPtr& msg) { ping(msg); }, ros::VoidConstPtr(),
+        "sonar", 100, [this](const Image::ConstPtr& msg) { ping(msg); }, ros::VoidConstPtr(),
         &ping_queue_);
     sub_ = nh.subscribe(options);
     ping_spinner_.start();

@@ -573,19 +573,21 @@ TEST_F(SonarMapperNode, ResetEmptiesTheMapAndMappingGoesOn) {
 }
 
 // A ping that arrives while one is processed is dropped and counted, never
-// queued: after a 40 Hz stream and a burst as fast as the test can publish, the
-// node has handled every ping it took within moments of the last.
+// queued: after a 40 Hz stream and a 400 Hz burst (ten times a fast sonar), the
+// node has handled every ping it took within moments of the last. (A burst as
+// fast as the test can publish outruns any subscriber queue on a loaded machine:
+// those pings are lost by the transport, where no node can count them.)
 TEST_F(SonarMapperNode, KeepsUpWithAFastPingStreamAndCountsWhatItDrops) {
-  // Publishes `count` pings at `rate` (0: as fast as the test can) and checks
+  // Publishes `count` pings at `rate` and checks
   // that every one is received and either handled or dropped as busy, within
   // moments of the last; returns the pings used and dropped.
   const auto stream = [&](size_t count, double rate) {
     const Status before = status();
     const ros::WallTime start = ros::WallTime::now();
-    ros::WallRate r(rate > 0 ? rate : 1.0);
+    ros::WallRate r(rate);
     for (size_t i = 0; i < count; ++i) {
       pings_->publish(replay_->pings[i % replay_->pings.size()]);
-      if (rate > 0) r.sleep();
+      r.sleep();
     }
     const ros::WallTime last = ros::WallTime::now();
     const Status s = waitForStatus([&](const Status& st) {
@@ -610,7 +612,7 @@ TEST_F(SonarMapperNode, KeepsUpWithAFastPingStreamAndCountsWhatItDrops) {
     return used;
   };
   EXPECT_GE(stream(120, 40.0), 108u) << "more than 10 % of a 40 Hz stream dropped";
-  stream(300, 0.0);
+  stream(400, 400.0);
 }
 
 int main(int argc, char** argv) {

@@ -31,15 +31,18 @@ speckle_beams: 3         # and this many beams (odd; 1: off)
 
 # --- returns along each beam: CFAR over range (CfarConfig), then the gates
 cfar: so                 # ca (cell averaging), so (smallest-of), go (greatest-of) or os (ordered statistic)
-cfar_pfa: 0.01           # false-alarm rate: a beam keeps its closest return, so a false alarm in
-                         # the water column would replace the surface
+cfar_pfa: 0.1            # false-alarm rate, of the samples' power (see sample_gamma)
 cfar_training_length: 0.8  # m, all training cells (half on each side), in each ping's own bin
                            # spacing; 0: cfar_training_cells as they are
 cfar_guard_length: 0.2   # m, all guard cells; 0: cfar_guard_cells as they are
 cfar_training_cells: 40  # with cfar_training_length 0 (even, >= 2)
 cfar_guard_cells: 10     # with cfar_guard_length 0 (even)
 cfar_os_rank: 0.75       # os: the order statistic used, as a fraction of the training cells
-min_intensity: 100.0     # 8-bit scale; weaker detections are dropped
+sample_gamma: 0.5        # the samples are echo amplitudes to this power (the display gamma; the
+                         # Oculus's is about 0.5; 1: linear amplitudes); CFAR tests their power
+min_intensity: 80.0      # 8-bit scale; weaker detections are dropped (raise it for a sonar kept
+                         # level that meets the hull obliquely: its weak leading edges are placed
+                         # too near)
 sonar_min_range: 0.3     # m; nearer bins (the near-field ringing) are not searched
 vertical_offset: 0.0     # m added along the sonar's x (up) to each return on the zero-elevation plane
 

@@ -89,6 +89,9 @@ void CfarConfig::validate() const {
   if (!(os_rank > 0.0 && os_rank <= 1.0)) {
     throw std::invalid_argument("CFAR: os_rank must be in (0, 1]");
   }
+  if (!(power > 0.0 && power <= 8.0)) {
+    throw std::invalid_argument("CFAR: power must be in (0, 8]");
+  }
 }
 
 double cfarThresholdFactor(const CfarConfig& c, int cells, bool one_sided) {
@@ -129,6 +132,12 @@ Cfar::Cfar(const CfarConfig& config) : config_(config) {
   if (config_.kind == CfarKind::kSmallestOf || config_.kind == CfarKind::kGreatestOf) {
     halves_ = cfarThresholdFactor(config_, n_max);
   }
+  if (config_.power != 1.0) {
+    table_.resize(static_cast<size_t>(256 * kTableSteps) + 1);
+    for (size_t k = 0; k < table_.size(); ++k) {
+      table_[k] = static_cast<float>(std::pow(k / static_cast<double>(kTableSteps), config_.power));
+    }
+  }
 }
 
 Cfar::Window Cfar::window(size_t n, size_t i) const {
@@ -166,8 +175,8 @@ float Cfar::fromSums(const Window& w, double lead, double lag) const {
 float Cfar::orderedThreshold(const float* x, size_t stride, const Window& w,
                              std::vector<float>* cells) const {
   cells->clear();
-  for (size_t k = w.lead_lo; k < w.lead_hi; ++k) cells->push_back(x[k * stride]);
-  for (size_t k = w.lag_lo; k < w.lag_hi; ++k) cells->push_back(x[k * stride]);
+  for (size_t k = w.lead_lo; k < w.lead_hi; ++k) cells->push_back(lin(x[k * stride]));
+  for (size_t k = w.lag_lo; k < w.lag_hi; ++k) cells->push_back(lin(x[k * stride]));
   const int m = static_cast<int>(cells->size());
   if (m == 0) return std::numeric_limits<float>::infinity();
   const int k = osOrder(config_.os_rank, m);
@@ -182,7 +191,7 @@ float Cfar::thresholdAt(const float* x, size_t n, size_t stride, size_t i, const
   const auto sum = [&](size_t lo, size_t hi) {
     if (prefix != nullptr) return prefix[hi * prefix_stride] - prefix[lo * prefix_stride];
     double total = 0.0;  // the same sum for samples on a grid (decodeIntensities)
-    for (size_t k = lo; k < hi; ++k) total += x[k * stride];
+    for (size_t k = lo; k < hi; ++k) total += lin(x[k * stride]);
     return total;
   };
   return fromSums(w, sum(w.lead_lo, w.lead_hi), sum(w.lag_lo, w.lag_hi));
@@ -192,14 +201,15 @@ std::vector<double> Cfar::runningSums(const float* x, size_t n, size_t stride) c
   std::vector<double> prefix;
   if (config_.kind == CfarKind::kOrderedStatistic) return prefix;  // not used
   prefix.assign(n + 1, 0.0);
-  for (size_t k = 0; k < n; ++k) prefix[k + 1] = prefix[k] + x[k * stride];
+  for (size_t k = 0; k < n; ++k) prefix[k + 1] = prefix[k] + lin(x[k * stride]);
   return prefix;
 }
 
 float Cfar::threshold(const float* x, size_t n, size_t stride, size_t i) const {
   const std::vector<double> prefix = runningSums(x, n, stride);
   std::vector<float> cells;
-  return thresholdAt(x, n, stride, i, prefix.data(), 1, &cells);
+  const float t = thresholdAt(x, n, stride, i, prefix.data(), 1, &cells);
+  return table_.empty() ? t : static_cast<float>(std::pow(t, 1.0 / config_.power));
 }
 
 size_t Cfar::firstDetection(const float* x, size_t n, size_t stride, size_t first, float min_value,
@@ -207,7 +217,7 @@ size_t Cfar::firstDetection(const float* x, size_t n, size_t stride, size_t firs
   std::vector<float> cells;
   for (size_t i = first, last = std::min(n, end); i < last; ++i) {
     const float v = x[i * stride];
-    if (v >= min_value && v > thresholdAt(x, n, stride, i, nullptr, 1, &cells)) {
+    if (v >= min_value && lin(v) > thresholdAt(x, n, stride, i, nullptr, 1, &cells)) {
       return i;
     }
   }
@@ -220,7 +230,7 @@ void Cfar::detect(const float* x, size_t n, size_t stride, std::vector<uint8_t>*
   const std::vector<double> prefix = runningSums(x, n, stride);
   std::vector<float> cells;
   for (size_t i = first; i < n; ++i) {
-    (*hits)[i] = x[i * stride] > thresholdAt(x, n, stride, i, prefix.data(), 1, &cells);
+    (*hits)[i] = lin(x[i * stride]) > thresholdAt(x, n, stride, i, prefix.data(), 1, &cells);
   }
 }
 

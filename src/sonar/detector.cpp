@@ -128,6 +128,9 @@ void DetectorConfig::validate() const {
     throw std::invalid_argument(
         "sonar detector: cfar_training_length and cfar_guard_length must be >= 0");
   }
+  if (!(sample_gamma >= 0.25f && sample_gamma <= 4.0f)) {
+    throw std::invalid_argument("sonar detector: sample_gamma must be in [0.25, 4]");
+  }
   if (!std::isfinite(vertical_offset)) {
     throw std::invalid_argument("sonar detector: vertical_offset must be a number");
   }
@@ -137,6 +140,7 @@ PingDetector::PingDetector(const DetectorConfig& config) : config_((config.valid
 
 CfarConfig PingDetector::cfarFor(const std::vector<float>& ranges) const {
   CfarConfig c = config_.cfar;
+  c.power = 2.0 / config_.sample_gamma;
   if (ranges.size() < 2) return c;
   const double bin = (ranges.back() - ranges.front()) / (ranges.size() - 1.0);
   // An even number of cells, half on each side.

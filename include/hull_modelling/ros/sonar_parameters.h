@@ -41,6 +41,8 @@ inline std::vector<SonarParameter> sonarParameters(sonar::SonarMapperConfig* con
       {"cfar_training_length", &d.cfar_training_length,
        "m, all training cells (0: cfar_training_cells)"},
       {"cfar_guard_length", &d.cfar_guard_length, "m, all guard cells (0: cfar_guard_cells)"},
+      {"sample_gamma", &d.sample_gamma,
+       "the samples are echo amplitudes to this power (display gamma; 1: linear)"},
       {"cfar_training_cells", &d.cfar.training_cells, "with a training length of 0"},
       {"cfar_guard_cells", &d.cfar.guard_cells, "with a guard length of 0"},
       {"cfar_os_rank", &d.cfar.os_rank, "os: the order statistic, a fraction of the cells"},

@@ -14,8 +14,11 @@
 //     Pfa = prod_{i<k} (N - i) / (N - i + alpha).
 // Near the ends of a beam the cells that exist are used, with alpha for that
 // many cells: SO and GO fall back to cell averaging over the one complete half
-// (or over all cells when neither half is complete).
+// (or over all cells when neither half is complete). Samples that are not
+// square-law (amplitudes, or amplitudes through a display gamma) are raised to
+// `power` first, so that these statistics hold.
 
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <string>
@@ -39,10 +42,13 @@ struct CfarConfig {
   double false_alarm_rate = 0.1;
   /// OS: the order statistic used, as a fraction of the training cells (3/4).
   double os_rank = 0.75;
+  /// The samples are tested raised to this power: 1 for power (square-law)
+  /// samples, 2 for amplitudes, 2 / gamma for amplitudes to the power gamma.
+  double power = 1.0;
 
   /// Throws std::invalid_argument naming the first bad value: training_cells
   /// even and >= 2, guard_cells even and >= 0, false_alarm_rate in (0, 1),
-  /// os_rank in (0, 1].
+  /// os_rank in (0, 1], power in (0, 8].
   void validate() const;
 };
 
@@ -61,8 +67,9 @@ class Cfar {
 
   const CfarConfig& config() const { return config_; }
 
-  /// The threshold for sample i of x[0], x[stride], ..., x[(n-1) stride]
-  /// (alpha times the noise estimate); +infinity when no training cell exists.
+  /// The threshold for sample i of x[0], x[stride], ..., x[(n-1) stride], in
+  /// the samples' units (alpha times the noise estimate, in power); +infinity
+  /// when no training cell exists.
   float threshold(const float* x, size_t n, size_t stride, size_t i) const;
 
   /// The first sample from `first` on that exceeds both its threshold and
@@ -82,6 +89,18 @@ class Cfar {
               size_t first = 0) const;
 
  private:
+  // A sample raised to the power (negative samples count as 0): from a table
+  // on a 1/16 grid up to 256 (exact at integers), std::pow beyond.
+  float lin(float v) const {
+    if (table_.empty()) return v;
+    if (!(v > 0.0f)) return 0.0f;
+    if (v >= 256.0f) return static_cast<float>(std::pow(v, config_.power));
+    const float u = v * kTableSteps;
+    const size_t i = static_cast<size_t>(u);
+    return table_[i] + (u - i) * (table_[i + 1] - table_[i]);
+  }
+  static constexpr float kTableSteps = 16.0f;
+
   // The training cells of sample i: [lead_lo, lead_hi) and [lag_lo, lag_hi).
   struct Window {
     size_t lead_lo = 0, lead_hi = 0, lag_lo = 0, lag_hi = 0;
@@ -101,9 +120,10 @@ class Cfar {
 
   CfarConfig config_;
   int half_training_ = 0, half_guard_ = 0;
-  std::vector<double> ca_;  ///< alpha of cell averaging by cell count
-  std::vector<double> os_;  ///< alpha of OS by cell count
-  double halves_ = 0.0;     ///< alpha of SO or GO with both halves complete
+  std::vector<double> ca_;    ///< alpha of cell averaging by cell count
+  std::vector<double> os_;    ///< alpha of OS by cell count
+  double halves_ = 0.0;       ///< alpha of SO or GO with both halves complete
+  std::vector<float> table_;  ///< k / kTableSteps to the power, k <= 256 kTableSteps; empty at 1
 };
 
 }  // namespace sonar

@@ -25,28 +25,35 @@ namespace hull_modelling {
 namespace sonar {
 
 struct DetectorConfig {
-  DetectorConfig() { cfar.false_alarm_rate = 0.01; }
-
   /// Median filter over this many range bins x beams (odd; 1 x 1: off).
   int speckle_range_bins = 3;
   int speckle_beams = 3;
-  /// The CFAR detector (smallest-of, false-alarm rate 0.01 here: a beam keeps
-  /// its closest return, so a false alarm in the water column would replace
-  /// the surface). Its training and guard windows are given in metres
-  /// below, as cells of each ping's own bin spacing (a sonar's bins range from
-  /// millimetres at short range settings to centimetres); with a length of 0
-  /// the cell counts of `cfar` are used as they are.
+  /// The CFAR detector (smallest-of, 40 training and 10 guard cells, false-
+  /// alarm rate 0.1, as a well-known open sonar SLAM stack uses). Its training
+  /// and guard windows are given in metres below, as cells of each ping's own
+  /// bin spacing (a sonar's bins range from millimetres at short range settings
+  /// to centimetres); with a length of 0 the cell counts of `cfar` are used as
+  /// they are.
   CfarConfig cfar;
   /// m, all training cells (half on each side); 0.8 m: 40 cells of 2 cm.
   float cfar_training_length = 0.8f;
   /// m, all guard cells; 0.2 m: 10 cells of 2 cm.
   float cfar_guard_length = 0.2f;
+  /// The samples are echo amplitudes to this power (a sonar's display gamma:
+  /// the Oculus sends its gamma correction, 127 of 255, about 0.5; 1: linear
+  /// amplitudes; 2: power). The CFAR tests their power, the samples to
+  /// 2 / sample_gamma (its `power`), for which its false-alarm rate holds.
+  float sample_gamma = 0.5f;
   /// A detection also needs this intensity (8-bit scale, decodeIntensities).
-  /// 100: the weak echoes it drops come from surfaces seen obliquely, whose
-  /// placement on the zero-elevation plane is the worst (bench_sonar: voxel
-  /// precision 0.96 / 0.95 against 0.946 / 0.938 at 80, completeness 0.91 at
-  /// both); the real Oculus pings' surface echoes rise well above it.
-  float min_intensity = 100.0f;
+  /// 80: at a 2 m standoff the beams at the fan's edges meet the shell 50-70
+  /// degrees off its normal and their echoes are weak (bench_sonar:
+  /// completeness 0.906 there, 0.888 at 100); on the real Oculus pings all 256
+  /// beams keep a return (240 at 65, where the surface's ragged leading edge
+  /// trips the outlier window). A sonar kept level that meets the hull
+  /// obliquely wants it higher: an oblique echo's weak leading edge comes
+  /// from the top or bottom of the fan, and on the zero-elevation plane it is
+  /// placed too near (voxel precision 0.42 at 80, 0.56 at 100).
+  float min_intensity = 80.0f;
   /// m; nearer bins (the near-field ringing) are not searched.
   float min_range = 0.3f;
   /// Outlier window: beams in it (odd, centred on the beam; 1: off), the

@@ -75,6 +75,40 @@ TEST(Cfar, EveryKindKeepsItsFalseAlarmRateOnExponentialNoise) {
   }
 }
 
+// A sonar that sends amplitudes through a display gamma (sample = power^(g/2),
+// on the 8-bit scale) compresses the noise's spread: tested as they are, the
+// samples give almost no false alarms at a promised 0.1, and hide weak echoes;
+// raised to 2 / g they give the rate promised.
+TEST(Cfar, DisplayGammaSamplesKeepTheRateWhenRaisedToTheirPower) {
+  std::mt19937 rng(11);
+  std::exponential_distribution<double> power(1e4);  // mean 1e-4 of full scale
+  const double gamma = 0.6;
+  std::vector<float> x(200000);
+  for (float& v : x) v = static_cast<float>(255.0 * std::pow(power(rng), gamma / 2));
+  const auto rate = [&](const CfarConfig& c) {
+    std::vector<uint8_t> hits;
+    Cfar(c).detect(x.data(), x.size(), 1, &hits);
+    size_t n = 0, count = 0;
+    for (size_t i = 25; i + 25 < x.size(); ++i, ++n) count += hits[i];
+    return double(count) / n;
+  };
+  for (CfarKind kind : kAllKinds) {
+    SCOPED_TRACE(cfarKindName(kind));
+    CfarConfig c = config(kind, 0.1);
+    EXPECT_LT(rate(c), 0.02);
+    c.power = 2.0 / gamma;
+    EXPECT_NEAR(rate(c), 0.1, 0.012);
+  }
+  // The threshold comes back in the samples' units: for cell averaging over a
+  // constant 4, alpha 4^p in power, so 4 alpha^(1/p) as a sample.
+  CfarConfig c = config(CfarKind::kCellAveraging, 0.1);
+  c.power = 2.5;
+  const std::vector<float> flat(100, 4.0f);
+  const double alpha = cfarThresholdFactor(c, c.training_cells);
+  EXPECT_NEAR(Cfar(c).threshold(flat.data(), flat.size(), 1, 50), 4.0 * std::pow(alpha, 1 / 2.5),
+              1e-3);
+}
+
 TEST(Cfar, FindsAShortTargetAboveTheNoiseAndNothingBeforeIt) {
   std::mt19937 rng(3);
   std::exponential_distribution<float> noise(0.1f);  // mean 10
@@ -135,13 +169,15 @@ TEST(Cfar, StridedSeriesAndEdgesAndTheFirstSample) {
 }
 
 TEST(Cfar, BadConfigsAndNamesAreRefused) {
-  std::vector<CfarConfig> bad(6);
+  std::vector<CfarConfig> bad(8);
   bad[0].training_cells = 41;
   bad[1].training_cells = 0;
   bad[2].guard_cells = 3;
   bad[3].false_alarm_rate = 0.0;
   bad[4].false_alarm_rate = std::nan("");
   bad[5].os_rank = 0.0;
+  bad[6].power = 0.0;
+  bad[7].power = std::nan("");
   for (const CfarConfig& c : bad) EXPECT_THROW(Cfar{c}, std::invalid_argument);
   for (CfarKind kind : kAllKinds) EXPECT_EQ(parseCfarKind(cfarKindName(kind)), kind);
   EXPECT_THROW(parseCfarKind("soca"), std::invalid_argument);

@@ -2,6 +2,7 @@
 // lies on the wall, grows as the sonar moves, and malformed pings are counted.
 
 #include <cmath>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -41,15 +42,23 @@ TEST(SonarMapper, APassAlongAWallMapsTheWall) {
     previous = mapper.map().occupiedCount();
   }
   EXPECT_EQ(mapper.pingsUsed(), 40u);
-  EXPECT_GT(mapper.map().occupiedCount(), 100u);
   // Precision: the occupied voxels within one voxel (0.1 m) of the wall, most of
   // them; the fan's edges reach 2.8 m along the wall where the flat-hull
   // assumption errs most.
   size_t near = 0;
   const std::vector<sonar::OccupiedVoxel> voxels = mapper.map().occupiedVoxels();
-  for (const sonar::OccupiedVoxel& v : voxels) near += std::abs(v.centre.x() - 1.2f) <= 0.1f;
+  std::set<int> along;  // the 0.1 m cells along the wall (y) that hold a voxel
+  for (const sonar::OccupiedVoxel& v : voxels) {
+    near += std::abs(v.centre.x() - 1.2f) <= 0.1f;
+    along.insert(static_cast<int>(std::floor(v.centre.y() / 0.1f)));
+  }
   EXPECT_GE(near, 0.9 * voxels.size());
-  EXPECT_GT(mapper.map().coverageArea(), 1.0);
+  // Completeness: the zero-elevation line of the fan (+/-65 degrees) slides
+  // along the wall from y = -1.2 tan 65 to 1.95 + 1.2 tan 65 (7.1 m); the edge
+  // beams meet it 65 degrees off its normal, so most of it, not all.
+  const double swath = 1.95 + 2.0 * 1.2 * std::tan(65.0 * M_PI / 180.0);
+  EXPECT_GE(along.size() * 0.1, 0.8 * swath);
+  EXPECT_GE(mapper.map().coverageArea(), 0.8 * swath * 0.1);
 }
 
 TEST(SonarMapper, MalformedPingsAndMissingPosesAreCountedNotThrown) {

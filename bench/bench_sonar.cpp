@@ -21,7 +21,8 @@
 //            ray of every beam, on a 5 cm grid), 90 % within one voxel of an
 //            occupied voxel centre (completeness). The naive baseline's rows
 //            beside ours.
-// Usage: bench_sonar [SECONDS]  (survey length, default 0: the whole missions)
+// Usage: bench_sonar [SECONDS [CASE]]  (survey length, default 0: the whole
+// missions; CASE: only the cases whose names hold it, e.g. hull_2m)
 
 #include <algorithm>
 #include <chrono>
@@ -246,8 +247,16 @@ bool runSurvey(const std::string& label, sim::SurveyConfig config, bool targets 
 
 int main(int argc, char** argv) {
   const double duration = argc > 1 ? std::atof(argv[1]) : 0.0;
-  bool met = runCase("uint8_256x700", 256, 700, sim::SonarDtype::kUint8, 2000.0);
-  met = runCase("float32_512x1000", 512, 1000, sim::SonarDtype::kFloat32, 500.0) && met;
+  const std::string only = argc > 2 ? argv[2] : "";
+  bool met = true;
+  // Runs a case when its name holds `only`.
+  const auto run = [&](const std::string& name, auto&& body) {
+    if (name.find(only) != std::string::npos) met = body(name) && met;
+  };
+  run("uint8_256x700",
+      [](const std::string& n) { return runCase(n, 256, 700, sim::SonarDtype::kUint8, 2000.0); });
+  run("float32_512x1000",
+      [](const std::string& n) { return runCase(n, 512, 1000, sim::SonarDtype::kFloat32, 500.0); });
   // Two seeds of the hull at the default standoff (1 m), a third at 2 m, and the
   // flooded tank's inner wall.
   sim::SurveyConfig c;
@@ -255,21 +264,24 @@ int main(int argc, char** argv) {
   c.world = "hull";
   for (const uint32_t seed : {1u, 2u}) {
     c.seed = seed;
-    met = runSurvey("hull_seed" + std::to_string(seed), c) && met;
+    run("hull_seed" + std::to_string(seed), [&](const std::string& n) { return runSurvey(n, c); });
   }
   c.seed = 3;
   c.mission.auv_standoff = 2.0;
-  met = runSurvey("hull_2m_seed3", c) && met;
+  run("hull_2m_seed3", [&](const std::string& n) { return runSurvey(n, c); });
   // What the tilt unit is for: the sonar kept level meets the shell, which leans
   // out over the AUV, obliquely (information, no targets).
   c.seed = 1;
   c.mission.auv_standoff = 1.0;
   c.mission.auv_tilt_to_shell = false;
-  runSurvey("hull_level_sonar_seed1", c, false);
+  run("hull_level_sonar_seed1", [&](const std::string& n) {
+    runSurvey(n, c, false);
+    return true;
+  });
   c = sim::SurveyConfig();
   c.duration = duration;
   c.world = "tank";
   c.seed = 1;
-  met = runSurvey("tank_seed1", c) && met;
+  run("tank_seed1", [&](const std::string& n) { return runSurvey(n, c); });
   return met ? 0 : 1;
 }

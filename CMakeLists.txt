@@ -627,6 +627,18 @@ hull_modelling_add_test(test_fusion
   LIBS hull_modelling_fusion hull_modelling_sim)
 hull_modelling_add_benchmark(fusion SOURCES bench/bench_fusion.cpp
   LIBS hull_modelling_fusion hull_modelling_sim)
+hull_modelling_add_executable(mono_odometry
+  SOURCES src/nodes/mono_odometry_node.cpp
+  LIBS hull_modelling_fusion hull_modelling_ros)
+if(CATKIN_ENABLE_TESTING)
+  add_rostest_gtest(test_mono_odometry_node test/integration/mono_odometry.test
+    test/integration/test_mono_odometry_node.cpp)
+  target_include_directories(test_mono_odometry_node PRIVATE test)
+  target_link_libraries(test_mono_odometry_node hull_modelling_sim hull_modelling_fusion
+    hull_modelling_ros)
+  hull_modelling_use_ros(test_mono_odometry_node)
+  add_dependencies(test_mono_odometry_node mono_odometry)
+endif()
 # --- end of module: fusion
 
 # --- the replay of a simulated MAV bag through the nodes (README, "Replaying a bag")

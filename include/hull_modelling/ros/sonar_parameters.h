@@ -9,23 +9,13 @@
 #include <variant>
 #include <vector>
 
+#include "hull_modelling/ros/core_parameter.h"
 #include "hull_modelling/sonar/sonar_mapper.h"
 
 namespace hull_modelling {
 namespace conversions {
 
-struct SonarParameter {
-  std::string name;  ///< snake_case
-  std::variant<int*, float*, double*, std::string*> field;
-  std::string help;
-
-  /// "--name-in-kebab-case".
-  std::string option() const {
-    std::string o = "--" + name;
-    for (char& c : o) c = c == '_' ? '-' : c;
-    return o;
-  }
-};
+using SonarParameter = CoreParameter;
 
 /// The detector's and the map's parameters, bound to the fields of `config`;
 /// `cfar` holds the CFAR variant's name (ca, so, go, os: sonar::parseCfarKind).

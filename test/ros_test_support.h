@@ -2,14 +2,21 @@
 
 // Helpers of the rostests that talk to a running node.
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <condition_variable>
 #include <cstddef>
 #include <mutex>
 #include <optional>
 #include <string>
+#include <variant>
+#include <vector>
 
+#include <gtest/gtest.h>
 #include <ros/ros.h>
+
+#include "hull_modelling/ros/core_parameter.h"
 
 namespace hull_modelling {
 namespace test {
@@ -72,6 +79,35 @@ class Latest {
   Msg latest_;
   size_t count_ = 0;
 };
+
+/// Expects each parameter on the parameter server under `node` (as a launch
+/// file's config loads it) at the value its field holds (the core's default).
+inline void expectParametersAtDefaults(const std::string& node,
+                                       const std::vector<conversions::CoreParameter>& params) {
+  for (const conversions::CoreParameter& p : params) {
+    const std::string name = node + "/" + p.name;
+    std::visit(
+        [&](auto* field) {
+          using T = std::remove_pointer_t<decltype(field)>;
+          if constexpr (std::is_same_v<T, std::string> || std::is_same_v<T, bool> ||
+                        std::is_same_v<T, int>) {
+            T value{};
+            ASSERT_TRUE(ros::param::get(name, value)) << name;
+            EXPECT_EQ(value, *field) << name;
+          } else if constexpr (std::is_same_v<T, size_t>) {
+            int value = -1;
+            ASSERT_TRUE(ros::param::get(name, value)) << name << " (an integer)";
+            EXPECT_EQ(static_cast<size_t>(value), *field) << name;
+          } else {
+            double value = std::nan("");
+            ASSERT_TRUE(ros::param::get(name, value)) << name;
+            const double expected = static_cast<double>(*field);
+            EXPECT_NEAR(value, expected, 1e-6 * std::max(1.0, std::abs(expected))) << name;
+          }
+        },
+        p.field);
+  }
+}
 
 }  // namespace test
 }  // namespace hull_modelling

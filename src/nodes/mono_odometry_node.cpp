@@ -16,7 +16,6 @@
 #include <optional>
 #include <stdexcept>
 #include <string>
-#include <variant>
 #include <vector>
 
 #include <diagnostic_updater/diagnostic_updater.h>
@@ -57,9 +56,7 @@ NodeConfig readConfig(const ros::NodeHandle& nh) {
   nh.param("time_jump", c.time_jump, c.time_jump);
   nh.param("diagnostic_period", c.diagnostic_period, c.diagnostic_period);
   nh.param("warning_period", c.warning_period, c.warning_period);
-  for (const conversions::CoreParameter& p : conversions::monoOdometryParameters(&c.odometry)) {
-    std::visit([&](auto* field) { nh.param(p.name, *field, *field); }, p.field);
-  }
+  conversions::readParameters(nh, conversions::monoOdometryParameters(&c.odometry));
   c.odometry.validate();
   if (c.odom_frame.empty() || !(c.time_jump > 0) || !(c.diagnostic_period > 0)) {
     throw std::invalid_argument("need odom_frame, and time_jump and diagnostic_period > 0");

@@ -51,9 +51,7 @@ inline SonarMapperNodeConfig readSonarMapperConfig(const ros::NodeHandle& nh) {
   nh.param("stale_timeout", c.stale_timeout, c.stale_timeout);
   nh.param("save_directory", c.save_directory, c.save_directory);
   nh.param("warning_period", c.warning_period, c.warning_period);
-  for (const conversions::SonarParameter& p : conversions::sonarParameters(&c.mapper, &c.cfar)) {
-    std::visit([&](auto* field) { nh.param(p.name, *field, *field); }, p.field);
-  }
+  conversions::readParameters(nh, conversions::sonarParameters(&c.mapper, &c.cfar));
   c.mapper.detector.cfar.kind = sonar::parseCfarKind(c.cfar);
   c.colour = conversions::parseVoxelColour(c.colour_by);
   if (c.world_frame.empty()) throw std::invalid_argument("world_frame must be set");

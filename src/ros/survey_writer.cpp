@@ -24,6 +24,56 @@ namespace conversions {
 
 using common::JsonObject;
 
+hull_modelling::ProjectedSonarImage sonarPingMsg(const std::string& robot, double stamp,
+                                                 const sim::SonarPing& ping) {
+  hull_modelling::ProjectedSonarImage msg;
+  msg.header.stamp.fromSec(stamp);
+  msg.header.frame_id = robot + "/sonar";
+  msg.ping_info.frequency = static_cast<float>(ping.frequency);
+  msg.ping_info.sound_speed = static_cast<float>(ping.sound_speed);
+  msg.ping_info.tx_beamwidths = ping.tx_beamwidths;
+  msg.ping_info.rx_beamwidths = ping.rx_beamwidths;
+  msg.beam_directions.resize(ping.beam_directions.size());
+  for (size_t b = 0; b < ping.beam_directions.size(); ++b) {
+    msg.beam_directions[b].x = ping.beam_directions[b].x();
+    msg.beam_directions[b].y = ping.beam_directions[b].y();
+    msg.beam_directions[b].z = ping.beam_directions[b].z();
+  }
+  msg.ranges = ping.ranges;
+  msg.image.is_bigendian = ping.is_bigendian;
+  msg.image.dtype = static_cast<uint32_t>(ping.dtype);
+  msg.image.beam_count = ping.beam_count;
+  msg.image.data = ping.data;
+  return msg;
+}
+
+sensor_msgs::Image cameraImageMsg(const std::string& robot, double stamp,
+                                  const sim::CameraImage& image) {
+  sensor_msgs::Image msg;
+  msg.header.stamp.fromSec(stamp);
+  msg.header.frame_id = robot + "/camera_optical";
+  msg.width = image.width;
+  msg.height = image.height;
+  msg.encoding = image.encoding;
+  msg.step = image.step;
+  msg.is_bigendian = 0;
+  msg.data = image.data;
+  return msg;
+}
+
+sensor_msgs::CameraInfo cameraInfo(const sim::CameraConfig& camera) {
+  const sim::CameraIntrinsics in = camera.intrinsics();
+  sensor_msgs::CameraInfo info;
+  info.width = in.width;
+  info.height = in.height;
+  info.distortion_model = in.distortion_model;
+  info.D = in.d;
+  for (int i = 0; i < 9; ++i) info.K[i] = in.k[i];
+  for (int i = 0; i < 9; ++i) info.R[i] = in.r[i];
+  for (int i = 0; i < 12; ++i) info.P[i] = in.p[i];
+  return info;
+}
+
 namespace {
 
 geometry_msgs::Transform toTransform(const Eigen::Isometry3d& t) {
@@ -99,38 +149,13 @@ class BagSink : public sim::SurveySink {
   }
 
   void sonarPing(const std::string& robot, double stamp, const sim::SonarPing& ping) override {
-    hull_modelling::ProjectedSonarImage msg;
-    msg.header.stamp.fromSec(stamp);
-    msg.header.frame_id = robot + "/sonar";
-    msg.ping_info.frequency = static_cast<float>(ping.frequency);
-    msg.ping_info.sound_speed = static_cast<float>(ping.sound_speed);
-    msg.ping_info.tx_beamwidths = ping.tx_beamwidths;
-    msg.ping_info.rx_beamwidths = ping.rx_beamwidths;
-    msg.beam_directions.resize(ping.beam_directions.size());
-    for (size_t b = 0; b < ping.beam_directions.size(); ++b) {
-      msg.beam_directions[b].x = ping.beam_directions[b].x();
-      msg.beam_directions[b].y = ping.beam_directions[b].y();
-      msg.beam_directions[b].z = ping.beam_directions[b].z();
-    }
-    msg.ranges = ping.ranges;
-    msg.image.is_bigendian = ping.is_bigendian;
-    msg.image.dtype = static_cast<uint32_t>(ping.dtype);
-    msg.image.beam_count = ping.beam_count;
-    msg.image.data = ping.data;
+    const hull_modelling::ProjectedSonarImage msg = sonarPingMsg(robot, stamp, ping);
     bag_->write("/" + robot + "/sonar/image", msg.header.stamp, msg);
     ++pings_;
   }
 
   void cameraImage(const std::string& robot, double stamp, const sim::CameraImage& image) override {
-    sensor_msgs::Image msg;
-    msg.header.stamp.fromSec(stamp);
-    msg.header.frame_id = robot + "/camera_optical";
-    msg.width = image.width;
-    msg.height = image.height;
-    msg.encoding = image.encoding;
-    msg.step = image.step;
-    msg.is_bigendian = 0;
-    msg.data = image.data;
+    const sensor_msgs::Image msg = cameraImageMsg(robot, stamp, image);
     bag_->write("/" + robot + "/camera/image_raw", msg.header.stamp, msg);
     sensor_msgs::CameraInfo info = camera_info_;
     info.header = msg.header;
@@ -158,19 +183,6 @@ class BagSink : public sim::SurveySink {
 
   rosbag::Bag* bag_;
 };
-
-sensor_msgs::CameraInfo cameraInfo(const sim::CameraConfig& camera) {
-  const sim::CameraIntrinsics in = camera.intrinsics();
-  sensor_msgs::CameraInfo info;
-  info.width = in.width;
-  info.height = in.height;
-  info.distortion_model = in.distortion_model;
-  info.D = in.d;
-  for (int i = 0; i < 9; ++i) info.K[i] = in.k[i];
-  for (int i = 0; i < 9; ++i) info.R[i] = in.r[i];
-  for (int i = 0; i < 12; ++i) info.P[i] = in.p[i];
-  return info;
-}
 
 JsonObject intrinsicsJson(const sim::CameraConfig& camera) {
   const sim::CameraIntrinsics in = camera.intrinsics();

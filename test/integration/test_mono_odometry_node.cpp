@@ -3,12 +3,10 @@
 // frame at their pixels, a new map announced on ~new_map; bad images and stamps
 // are skipped and counted, and a time jump back starts a new map.
 
-#include <algorithm>
 #include <cmath>
 #include <map>
 #include <memory>
 #include <string>
-#include <variant>
 #include <vector>
 
 #include <diagnostic_msgs/DiagnosticArray.h>
@@ -26,6 +24,7 @@
 
 #include "hull_modelling/common/trajectory_eval.h"
 #include "hull_modelling/ros/mono_odometry_parameters.h"
+#include "hull_modelling/ros/survey_writer.h"
 #include "hull_modelling/sim/auv_recording.h"
 #include "ros_test_support.h"
 
@@ -92,29 +91,12 @@ class MonoOdometryNode : public ::testing::Test {
   }
 
   static sensor_msgs::CameraInfo cameraInfo() {
-    const frames::CameraModel m = rec_->cameraModel();
-    sensor_msgs::CameraInfo info;
+    sensor_msgs::CameraInfo info = conversions::cameraInfo(rec_->config().auv_camera);
     info.header.frame_id = kFrame;
-    info.width = m.width;
-    info.height = m.height;
-    info.distortion_model = "plumb_bob";
-    info.D.assign(5, 0.0);
-    info.K = {m.fx, 0, m.cx, 0, m.fy, m.cy, 0, 0, 1};
-    info.R = {1, 0, 0, 0, 1, 0, 0, 0, 1};
-    info.P = {m.fx, 0, m.cx, 0, 0, m.fy, m.cy, 0, 0, 0, 1, 0};
     return info;
   }
   static sensor_msgs::Image image(size_t k, double stamp) {
-    const sim::CameraImage& in = rec_->images[k].second;
-    sensor_msgs::Image msg;
-    msg.header.stamp = ros::Time(stamp);
-    msg.header.frame_id = kFrame;
-    msg.width = in.width;
-    msg.height = in.height;
-    msg.encoding = in.encoding;
-    msg.step = in.step;
-    msg.data = in.data;
-    return msg;
+    return conversions::cameraImageMsg("auv", stamp, rec_->images[k].second);
   }
   // Publishes an image and waits until the node has counted it (handled or
   // skipped); the status after.
@@ -178,24 +160,7 @@ TEST_F(MonoOdometryNode, TheConfigFileGivesEveryCoreParameterItsDefault) {
   const std::vector<conversions::CoreParameter> params =
       conversions::monoOdometryParameters(&defaults);
   ASSERT_GE(params.size(), 20u);
-  for (const conversions::CoreParameter& p : params) {
-    const std::string name = kNode + "/" + p.name;
-    if (const auto* i = std::get_if<int*>(&p.field)) {
-      int value = -12345;
-      ASSERT_TRUE(ros::param::get(name, value)) << name << " (an integer)";
-      EXPECT_EQ(value, **i) << name;
-    } else if (const auto* b = std::get_if<bool*>(&p.field)) {
-      bool value = !**b;
-      ASSERT_TRUE(ros::param::get(name, value)) << name << " (a bool)";
-      EXPECT_EQ(value, **b) << name;
-    } else if (const auto* d = std::get_if<double*>(&p.field)) {
-      double value = std::nan("");
-      ASSERT_TRUE(ros::param::get(name, value)) << name;
-      EXPECT_NEAR(value, **d, 1e-9 * std::max(1.0, std::abs(**d))) << name;
-    } else {
-      ADD_FAILURE() << name << ": a type this test does not read";
-    }
-  }
+  test::expectParametersAtDefaults(kNode, params);
 }
 
 TEST_F(MonoOdometryNode, TracksTheSurveyUpToScaleWithFeaturesAtTheirPixels) {

@@ -4,6 +4,10 @@
 
 #include <string>
 
+#include <hull_modelling/ProjectedSonarImage.h>
+#include <sensor_msgs/CameraInfo.h>
+#include <sensor_msgs/Image.h>
+
 #include "hull_modelling/sim/survey.h"
 
 namespace hull_modelling {
@@ -27,6 +31,14 @@ struct SurveyWriteResult {
   size_t scan_points = 0;   ///< leica scenario
   size_t poses = 0;
 };
+
+/// The messages of the survey's bag: a ping in `<robot>/sonar`, an image in
+/// `<robot>/camera_optical`, and a camera's CameraInfo (without header).
+hull_modelling::ProjectedSonarImage sonarPingMsg(const std::string& robot, double stamp,
+                                                 const sim::SonarPing& ping);
+sensor_msgs::Image cameraImageMsg(const std::string& robot, double stamp,
+                                  const sim::CameraImage& image);
+sensor_msgs::CameraInfo cameraInfo(const sim::CameraConfig& camera);
 
 /// Runs the scenario and writes OUT/<scenario>.bag (time-ordered: /tf_static,
 /// /tf with <robot>/odom -> <robot>/base_link, /<robot>/ground_truth/pose in

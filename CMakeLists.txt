@@ -634,10 +634,22 @@ if(CATKIN_ENABLE_TESTING)
   add_rostest_gtest(test_mono_odometry_node test/integration/mono_odometry.test
     test/integration/test_mono_odometry_node.cpp)
   target_include_directories(test_mono_odometry_node PRIVATE test)
-  target_link_libraries(test_mono_odometry_node hull_modelling_sim hull_modelling_fusion
+  target_link_libraries(test_mono_odometry_node hull_modelling_sim_ros hull_modelling_fusion
     hull_modelling_ros)
   hull_modelling_use_ros(test_mono_odometry_node)
   add_dependencies(test_mono_odometry_node mono_odometry)
+endif()
+hull_modelling_add_executable(sonar_camera_scale
+  SOURCES src/nodes/sonar_camera_scale_node.cpp
+  LIBS hull_modelling_fusion hull_modelling_ros)
+if(CATKIN_ENABLE_TESTING)
+  add_rostest_gtest(test_sonar_camera_scale_node test/integration/sonar_camera_scale.test
+    test/integration/test_sonar_camera_scale_node.cpp)
+  target_include_directories(test_sonar_camera_scale_node PRIVATE test)
+  target_link_libraries(test_sonar_camera_scale_node hull_modelling_sim_ros
+    hull_modelling_fusion hull_modelling_ros)
+  hull_modelling_use_ros(test_sonar_camera_scale_node)
+  add_dependencies(test_sonar_camera_scale_node mono_odometry sonar_camera_scale)
 endif()
 # --- end of module: fusion
 

@@ -274,9 +274,9 @@ hull_modelling_add_executable(lidar_odometry
   SOURCES src/nodes/lidar_odometry_node.cpp
   LIBS hull_modelling_odometry hull_modelling_ros)
 hull_modelling_add_executable(offline_model
-  SOURCES src/tools/offline_model.cpp src/tools/offline_sonar.cpp
+  SOURCES src/tools/offline_model.cpp src/tools/offline_sonar.cpp src/tools/offline_auv.cpp
   LIBS hull_modelling_odometry hull_modelling_tsdf hull_modelling_mesh hull_modelling_ros
-    hull_modelling_frames hull_modelling_sonar CLI11::CLI11)
+    hull_modelling_frames hull_modelling_sonar hull_modelling_fusion CLI11::CLI11)
 hull_modelling_add_test(test_offline_model ROS
   SOURCES test/integration/test_offline_model.cpp
   LIBS hull_modelling_sim_ros hull_modelling_tsdf hull_modelling_frames hull_modelling_mesh

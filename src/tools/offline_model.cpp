@@ -38,6 +38,7 @@
 #include "hull_modelling/tsdf/integrator.h"
 #include "hull_modelling/tsdf/io.h"
 #include "hull_modelling/tsdf/mesher.h"
+#include "offline_auv.h"
 #include "offline_sonar.h"
 #include "refine_options.h"
 
@@ -557,10 +558,15 @@ int main(int argc, char** argv) {
   app.add_option("--pipeline", pipeline,
                  "lidar: the model from the MAV's LiDAR (the options above and below); sonar: "
                  "the inspection map from an AUV's sonar (OUT/inspection_map.bt, "
-                 "OUT/sonar_cloud.ply, OUT/sonar_summary.json; the sonar options)")
-      ->check(CLI::IsMember({"lidar", "sonar"}));
+                 "OUT/sonar_cloud.ply, OUT/sonar_summary.json; the sonar options); auv: the "
+                 "camera's visual odometry and the sonar's scale for it (OUT/vo_trajectory.tum, "
+                 "OUT/metric_trajectory.tum, OUT/scale.csv, OUT/auv_summary.json; the auv "
+                 "options, --image-topic, --camera-info-topic) beside the sonar's files")
+      ->check(CLI::IsMember({"lidar", "sonar", "auv"}));
   hm::tools::SonarOfflineOptions sonar;
   hm::tools::addSonarOptions(app, &sonar);
+  hm::tools::AuvOfflineOptions auv;
+  hm::tools::addAuvOptions(app, &auv);
   app.add_option("--poses", options.poses,
                  "TUM file of base_link poses (ground truth or another system's) to fuse the "
                  "sweeps along, instead of the odometry");
@@ -648,7 +654,7 @@ int main(int argc, char** argv) {
     return 2;
   }
   try {
-    if (pipeline == "sonar") {
+    if (pipeline == "sonar" || pipeline == "auv") {
       sonar.bag = options.bag;
       sonar.out = options.out;
       sonar.poses = options.poses;
@@ -659,7 +665,16 @@ int main(int argc, char** argv) {
       if (sonar.base_frame.empty() && app.get_option("--robot")->count() > 0) {
         sonar.base_frame = options.robot + "/base_link";
       }
-      return hm::tools::runSonar(sonar);
+      if (pipeline == "sonar") return hm::tools::runSonar(sonar);
+      // auv: the camera topics of <robot> (auv unless given).
+      const std::string robot = app.get_option("--robot")->count() > 0 ? options.robot : "auv";
+      auv.image_topic =
+          options.image_topic.empty() ? "/" + robot + "/camera/image_raw" : options.image_topic;
+      auv.camera_info_topic = options.camera_info_topic.empty()
+                                  ? "/" + robot + "/camera/camera_info"
+                                  : options.camera_info_topic;
+      auv.sonar = sonar;
+      return hm::tools::runAuv(auv);
     }
     return run(options);
   } catch (const std::exception& e) {

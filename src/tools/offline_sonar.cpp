@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <map>
+#include <memory>
 #include <optional>
 #include <set>
 #include <stdexcept>
@@ -41,6 +42,41 @@ std::vector<std::string> sonarTopics(rosbag::Bag& bag) {
 
 }  // namespace
 
+std::string sonarTopic(rosbag::Bag& bag, const std::string& given) {
+  if (!given.empty()) return given;
+  const std::vector<std::string> topics = sonarTopics(bag);
+  if (topics.size() != 1) {
+    std::string list;
+    for (const std::string& t : topics) list += (list.empty() ? "" : ", ") + t;
+    throw std::runtime_error(topics.empty() ? "the bag holds no ProjectedSonarImage topic"
+                                            : "the bag holds several ProjectedSonarImage topics (" +
+                                                  list + "): choose one with --sonar-topic");
+  }
+  return topics.front();
+}
+
+std::unique_ptr<tf2::BufferCore> bagTransforms(rosbag::Bag& bag,
+                                               std::map<std::string, std::string>* parent) {
+  rosbag::View all(bag);
+  const double length = (all.getEndTime() - all.getBeginTime()).toSec();
+  auto buffer = std::make_unique<tf2::BufferCore>(ros::Duration(std::max(10.0, length + 10.0)));
+  for (const rosbag::MessageInstance& m :
+       rosbag::View(bag, rosbag::TopicQuery(std::vector<std::string>{"/tf", "/tf_static"}))) {
+    const auto tf = m.instantiate<tf2_msgs::TFMessage>();
+    if (!tf) continue;
+    const bool is_static = m.getTopic() == "/tf_static";
+    for (const geometry_msgs::TransformStamped& t : tf->transforms) {
+      try {
+        buffer->setTransform(t, "bag", is_static);
+        if (parent != nullptr) (*parent)[t.child_frame_id] = t.header.frame_id;
+      } catch (const std::exception&) {
+        // A malformed transform: the lookups that need it fail and are counted.
+      }
+    }
+  }
+  return buffer;
+}
+
 void addSonarOptions(CLI::App& app, SonarOfflineOptions* o) {
   app.add_option("--sonar-topic", o->topic,
                  "sonar topic (ProjectedSonarImage; default: the bag's only one)");
@@ -65,40 +101,14 @@ int runSonar(const SonarOfflineOptions& options) {
   std::filesystem::create_directories(options.out);
   rosbag::Bag bag(options.bag, rosbag::bagmode::Read);
 
-  std::string topic = options.topic;
-  if (topic.empty()) {
-    const std::vector<std::string> topics = sonarTopics(bag);
-    if (topics.size() != 1) {
-      std::string list;
-      for (const std::string& t : topics) list += (list.empty() ? "" : ", ") + t;
-      throw std::runtime_error(topics.empty()
-                                   ? "the bag holds no ProjectedSonarImage topic"
-                                   : "the bag holds several ProjectedSonarImage topics (" + list +
-                                         "): choose one with --sonar-topic");
-    }
-    topic = topics.front();
-  }
+  const std::string topic = sonarTopic(bag, options.topic);
   rosbag::View pings(bag, rosbag::TopicQuery(topic));
   if (pings.size() == 0) throw std::runtime_error("no message on " + topic);
 
   // The whole tf tree of the bag, kept for its whole length.
-  const double length = (pings.getEndTime() - pings.getBeginTime()).toSec();
-  tf2::BufferCore buffer(ros::Duration(std::max(10.0, length + 10.0)));
   std::map<std::string, std::string> parent;
-  for (const rosbag::MessageInstance& m :
-       rosbag::View(bag, rosbag::TopicQuery(std::vector<std::string>{"/tf", "/tf_static"}))) {
-    const auto tf = m.instantiate<tf2_msgs::TFMessage>();
-    if (!tf) continue;
-    const bool is_static = m.getTopic() == "/tf_static";
-    for (const geometry_msgs::TransformStamped& t : tf->transforms) {
-      try {
-        buffer.setTransform(t, "bag", is_static);
-        parent[t.child_frame_id] = t.header.frame_id;
-      } catch (const std::exception&) {
-        // A malformed transform: the lookups that need it fail and are counted.
-      }
-    }
-  }
+  const std::unique_ptr<tf2::BufferCore> tf = bagTransforms(bag, &parent);
+  tf2::BufferCore& buffer = *tf;
 
   std::optional<common::Trajectory> given;
   if (!options.poses.empty()) given = common::readTum(options.poses);

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -17,6 +18,7 @@
 
 #include "hull_modelling/common/ply_io.h"
 #include "hull_modelling/common/trajectory.h"
+#include "hull_modelling/common/trajectory_eval.h"
 #include "hull_modelling/mesh/closest_point.h"
 #include "hull_modelling/ros/survey_writer.h"
 #include "hull_modelling/sim/world.h"
@@ -434,4 +436,73 @@ TEST_F(OfflineModel, SonarPipelineOnABagWithoutSonarSaysSo) {
   const ToolRun bad =
       run("--pipeline sonar --bag " + bag_ + " --out " + out.path() + " --cfar xyz --quiet");
   EXPECT_NE(bad.status, 0);
+}
+
+// --pipeline auv: the camera's odometry scaled by the sonar, against the true
+// base_link (the camera rides on the tilt unit, whose lever arm the rigid
+// alignment mostly absorbs), beside the sonar's map.
+TEST(OfflineModelAuv, ScalesTheVisualOdometryOfAnAuvBagToTheTruePath) {
+  TempDir dir;
+  sim::SurveyConfig c;
+  c.world = "hull";
+  c.scenario = "auv";
+  c.seed = 7;
+  c.duration = 20.0;
+  conversions::SurveyWriteOptions o;
+  o.cloud_spacing = 2.0;
+  o.quiet = true;
+  const std::string bag = conversions::writeSurvey(c, dir.path(), o).bag_path;
+  TempDir out;
+  const ToolRun r = run("--pipeline auv --bag " + bag + " --out " + out.path() + " --quiet");
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("1 map(s)"), std::string::npos) << r.output;
+  const common::Trajectory truth = common::readTum(dir.file("ground_truth/auv.tum"));
+  const common::Trajectory visual = common::readTum(out.file("vo_trajectory.tum"));
+  const common::Trajectory metric = common::readTum(out.file("metric_trajectory.tum"));
+  ASSERT_GT(visual.size(), 80u);
+  ASSERT_GT(metric.size(), 60u);
+  // The odometry's true scale, from the similarity that fits it to the truth,
+  // against the last estimate of scale.csv.
+  const common::TrajectoryError sim3 = common::absoluteTrajectoryError(visual, truth, true, true);
+  std::vector<std::string> rows;
+  std::stringstream csv(test::readText(out.file("scale.csv")));
+  for (std::string line; std::getline(csv, line);) rows.push_back(line);
+  ASSERT_GT(rows.size(), 100u);
+  EXPECT_EQ(rows[0].rfind("# stamp,scale,", 0), 0u) << rows[0];
+  const double scale = std::stod(rows.back().substr(rows.back().find(',') + 1));
+  EXPECT_NEAR(scale / sim3.scale, 1.0, 0.03) << scale << " against " << sim3.scale;
+  // The metric path, aligned without a scale.
+  const common::TrajectoryError se3 = common::absoluteTrajectoryError(metric, truth, true, false);
+  ASSERT_GT(se3.path_length, 2.0);
+  EXPECT_LT(se3.rmse / se3.path_length, 0.02) << se3.rmse << " m over " << se3.path_length;
+  const std::string summary = test::readText(out.file("auv_summary.json"));
+  EXPECT_NE(summary.find("\"maps\": 1"), std::string::npos) << summary;
+  EXPECT_TRUE(test::fileExists(out.file("inspection_map.bt")));
+  EXPECT_TRUE(test::fileExists(out.file("sonar_cloud.ply")));
+}
+
+TEST_F(OfflineModel, AuvPipelineOnABagWithoutCameraOrSonarSaysSo) {
+  TempDir out;
+  // The MAV bag: no sonar.
+  const ToolRun r = run("--pipeline auv --bag " + bag_ + " --out " + out.path() + " --quiet");
+  EXPECT_NE(r.status, 0);
+  EXPECT_NE(r.output.find("the bag holds no ProjectedSonarImage topic"), std::string::npos)
+      << r.output;
+  EXPECT_EQ(lineCount(r.output), 1u) << r.output;
+  // An AUV bag without its camera.
+  TempDir dir;
+  sim::SurveyConfig c;
+  c.world = "hull";
+  c.scenario = "auv";
+  c.duration = 2.0;
+  c.auv_camera_rate = 0.0;
+  conversions::SurveyWriteOptions o;
+  o.cloud_spacing = 2.0;
+  o.quiet = true;
+  const std::string bag = conversions::writeSurvey(c, dir.path(), o).bag_path;
+  const ToolRun n = run("--pipeline auv --bag " + bag + " --out " + out.path() + " --quiet");
+  EXPECT_NE(n.status, 0);
+  EXPECT_NE(n.output.find("no usable camera_info on /auv/camera/camera_info"), std::string::npos)
+      << n.output;
+  EXPECT_EQ(lineCount(n.output), 1u) << n.output;
 }

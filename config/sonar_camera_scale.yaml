@@ -24,7 +24,8 @@ jump_fraction: 0.1       # a batch disagrees when its median lies outside the in
                          # (relative) from the estimate;
 jump_batches: 3          # this many in a row restart the window (the odometry's scale jumped)
 
-# --- the sonar's detector (the same as sonar_mapper's; config/sonar_mapper.yaml says more)
+# --- the sonar's detector (sonar_mapper's, with a higher gate: the scale wants the surest
+#     returns; config/sonar_mapper.yaml says more)
 speckle_range_bins: 3
 speckle_beams: 3
 cfar: so
@@ -35,7 +36,7 @@ cfar_training_cells: 40
 cfar_guard_cells: 10
 cfar_os_rank: 0.75
 sample_gamma: 0.5
-min_intensity: 80.0
+min_intensity: 130.0
 sonar_min_range: 0.3
 window_beams: 11
 window_tolerance: 0.1

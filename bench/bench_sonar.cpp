@@ -9,7 +9,7 @@
 // wall, ours and the naive baseline's.
 // Accuracy on the simulated AUV missions, whole (the hull, seeds 1 and 2, two
 // passes 1 m off its starboard side along the normal, 1.5 and 3 m deep, the
-// sonar tilted to meet the shell square, 430 s; seed 3 at 2 m; the storage
+// sonar tilted to meet the shell square, 430 s; seeds 3 and 4 at 2 m; the storage
 // tank, flooded to 16 m, seed 1, circling 1 m inside its wall, 667 s), along
 // the true poses and tilt in `hull`; the hull with the sonar kept level is
 // reported without targets:
@@ -257,7 +257,7 @@ int main(int argc, char** argv) {
       [](const std::string& n) { return runCase(n, 256, 700, sim::SonarDtype::kUint8, 2000.0); });
   run("float32_512x1000",
       [](const std::string& n) { return runCase(n, 512, 1000, sim::SonarDtype::kFloat32, 500.0); });
-  // Two seeds of the hull at the default standoff (1 m), a third at 2 m, and the
+  // Two seeds of the hull at the default standoff (1 m), two more at 2 m, and the
   // flooded tank's inner wall.
   sim::SurveyConfig c;
   c.duration = duration;
@@ -266,9 +266,12 @@ int main(int argc, char** argv) {
     c.seed = seed;
     run("hull_seed" + std::to_string(seed), [&](const std::string& n) { return runSurvey(n, c); });
   }
-  c.seed = 3;
   c.mission.auv_standoff = 2.0;
-  run("hull_2m_seed3", [&](const std::string& n) { return runSurvey(n, c); });
+  for (const uint32_t seed : {3u, 4u}) {
+    c.seed = seed;
+    run("hull_2m_seed" + std::to_string(seed),
+        [&](const std::string& n) { return runSurvey(n, c); });
+  }
   // What the tilt unit is for: the sonar kept level meets the shell, which leans
   // out over the AUV, obliquely (information, no targets).
   c.seed = 1;

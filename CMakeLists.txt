@@ -178,6 +178,7 @@ hull_modelling_use_ros(hull_modelling_ros PUBLIC)
 
 hull_modelling_add_test(test_ros_conversions ROS
   SOURCES
+    test/unit/ros/test_feature_conversions.cpp
     test/unit/ros/test_image_conversions.cpp
     test/unit/ros/test_mesh_conversions.cpp
     test/unit/ros/test_point_cloud_conversions.cpp

@@ -25,13 +25,13 @@
 #include <sensor_msgs/CameraInfo.h>
 #include <sensor_msgs/Image.h>
 #include <sensor_msgs/PointCloud2.h>
-#include <sensor_msgs/point_cloud2_iterator.h>
 #include <std_msgs/UInt32.h>
 #include <std_srvs/Empty.h>
 #include <tf2_eigen/tf2_eigen.h>
 #include <tf2_ros/transform_broadcaster.h>
 
 #include "hull_modelling/fusion/mono_odometry.h"
+#include "hull_modelling/ros/feature_conversions.h"
 #include "hull_modelling/ros/image_conversions.h"
 #include "hull_modelling/ros/mono_odometry_parameters.h"
 
@@ -62,30 +62,6 @@ NodeConfig readConfig(const ros::NodeHandle& nh) {
     throw std::invalid_argument("need odom_frame, and time_jump and diagnostic_period > 0");
   }
   return c;
-}
-
-// The tracked features as PointCloud2 x y z u v (float32), in the image's frame.
-sensor_msgs::PointCloud2 featureCloud(const std_msgs::Header& header,
-                                      const std::vector<fusion::TrackedFeature>& features) {
-  sensor_msgs::PointCloud2 cloud;
-  cloud.header = header;
-  sensor_msgs::PointCloud2Modifier modifier(cloud);
-  modifier.setPointCloud2Fields(
-      5, "x", 1, sensor_msgs::PointField::FLOAT32, "y", 1, sensor_msgs::PointField::FLOAT32, "z", 1,
-      sensor_msgs::PointField::FLOAT32, "u", 1, sensor_msgs::PointField::FLOAT32, "v", 1,
-      sensor_msgs::PointField::FLOAT32);
-  modifier.resize(features.size());
-  sensor_msgs::PointCloud2Iterator<float> x(cloud, "x"), u(cloud, "u");
-  for (const fusion::TrackedFeature& f : features) {
-    x[0] = static_cast<float>(f.point.x());
-    x[1] = static_cast<float>(f.point.y());
-    x[2] = static_cast<float>(f.point.z());
-    u[0] = static_cast<float>(f.pixel.x());
-    u[1] = static_cast<float>(f.pixel.y());
-    ++x;
-    ++u;
-  }
-  return cloud;
 }
 
 const char* stateName(fusion::TrackingState s) {
@@ -202,7 +178,7 @@ class MonoOdometryNode {
     odom.pose.pose = tf2::toMsg(frame.world_T_camera);
     odom_pub_.publish(odom);
     if (features_pub_.getNumSubscribers() > 0) {
-      features_pub_.publish(featureCloud(msg.header, frame.features));
+      features_pub_.publish(conversions::featuresToMsg(msg.header, frame.features));
     }
     if (config_.publish_tf) {
       geometry_msgs::TransformStamped t = tf2::eigenToTransform(frame.world_T_camera);

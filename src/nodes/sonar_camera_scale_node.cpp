@@ -23,7 +23,6 @@
 #include <ros/ros.h>
 #include <sensor_msgs/CameraInfo.h>
 #include <sensor_msgs/PointCloud2.h>
-#include <sensor_msgs/point_cloud2_iterator.h>
 #include <std_msgs/UInt32.h>
 #include <tf2_eigen/tf2_eigen.h>
 #include <tf2_ros/buffer.h>
@@ -32,7 +31,7 @@
 #include <hull_modelling/ProjectedSonarImage.h>
 #include <hull_modelling/ScaleEstimate.h>
 
-#include "hull_modelling/common/error.h"
+#include "hull_modelling/ros/feature_conversions.h"
 #include "hull_modelling/ros/image_conversions.h"
 #include "hull_modelling/ros/scale_parameters.h"
 #include "hull_modelling/ros/sonar_conversions.h"
@@ -72,53 +71,6 @@ NodeConfig readConfig(const ros::NodeHandle& nh) {
     throw std::invalid_argument("need metric_frame, tf_timeout >= 0 and diagnostic_period > 0");
   }
   return c;
-}
-
-// The features of a PointCloud2 with x y z u v (float32).
-std::vector<fusion::TrackedFeature> featuresFromMsg(const sensor_msgs::PointCloud2& cloud) {
-  for (const char* name : {"x", "y", "z", "u", "v"}) {
-    bool found = false;
-    for (const sensor_msgs::PointField& f : cloud.fields) {
-      found = found || (f.name == name && f.datatype == sensor_msgs::PointField::FLOAT32);
-    }
-    if (!found) throw common::FormatError(std::string("features without float32 field ") + name);
-  }
-  if (cloud.data.size() < static_cast<size_t>(cloud.row_step) * cloud.height ||
-      cloud.row_step < static_cast<size_t>(cloud.point_step) * cloud.width) {
-    throw common::FormatError("features: data shorter than width x height");
-  }
-  std::vector<fusion::TrackedFeature> out;
-  out.reserve(static_cast<size_t>(cloud.width) * cloud.height);
-  sensor_msgs::PointCloud2ConstIterator<float> x(cloud, "x"), u(cloud, "u");
-  for (; x != x.end(); ++x, ++u) {
-    fusion::TrackedFeature f;
-    f.point = Eigen::Vector3d(x[0], x[1], x[2]);
-    f.pixel = Eigen::Vector2d(u[0], u[1]);
-    if (f.point.allFinite() && f.pixel.allFinite()) out.push_back(f);
-  }
-  return out;
-}
-
-sensor_msgs::PointCloud2 scaledCloud(const std_msgs::Header& header,
-                                     const std::vector<fusion::TrackedFeature>& features,
-                                     double scale) {
-  sensor_msgs::PointCloud2 cloud;
-  cloud.header = header;
-  sensor_msgs::PointCloud2Modifier modifier(cloud);
-  modifier.setPointCloud2Fields(
-      5, "x", 1, sensor_msgs::PointField::FLOAT32, "y", 1, sensor_msgs::PointField::FLOAT32, "z", 1,
-      sensor_msgs::PointField::FLOAT32, "u", 1, sensor_msgs::PointField::FLOAT32, "v", 1,
-      sensor_msgs::PointField::FLOAT32);
-  modifier.resize(features.size());
-  sensor_msgs::PointCloud2Iterator<float> x(cloud, "x"), u(cloud, "u");
-  for (const fusion::TrackedFeature& f : features) {
-    for (int i = 0; i < 3; ++i) x[i] = static_cast<float>(scale * f.point[i]);
-    u[0] = static_cast<float>(f.pixel.x());
-    u[1] = static_cast<float>(f.pixel.y());
-    ++x;
-    ++u;
-  }
-  return cloud;
 }
 
 class SonarCameraScaleNode {
@@ -202,7 +154,7 @@ class SonarCameraScaleNode {
     frame.map_id = map_id_;
     tf2::fromMsg(odom.pose.pose, frame.world_T_camera);
     try {
-      frame.features = featuresFromMsg(cloud);
+      frame.features = conversions::featuresFromMsg(cloud);
     } catch (const std::exception& e) {
       return skip(&skipped_malformed_, e.what());
     }
@@ -224,7 +176,8 @@ class SonarCameraScaleNode {
     out.pose.pose = tf2::toMsg(*metric);
     odom_pub_.publish(out);
     if (points_pub_.getNumSubscribers() > 0) {
-      points_pub_.publish(scaledCloud(header, frame.features, pipeline_->estimate().scale));
+      points_pub_.publish(
+          conversions::featuresToMsg(header, frame.features, pipeline_->estimate().scale));
     }
   }
 

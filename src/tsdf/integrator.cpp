@@ -35,6 +35,14 @@ constexpr float kMaxStretch = 4.0f;
 // front of the surface: enough for the crossing, not the whole truncation.
 constexpr float kFootprintFrontVoxels = 1.5f;
 
+// A far return with a neighbour on one side only along both grid directions (a
+// corner of what it saw, or a part two returns across, as a pipe from afar)
+// also stands for this many voxels past itself on its open sides: else the
+// rays of its footprint all pass towards its neighbours, none through it, and
+// the voxels around it go unobserved. From this range on, m.
+constexpr float kOpenSideVoxels = 0.5f;
+constexpr float kOpenSideMinRange = 25.0f;
+
 // The per-thread part of the integration: walks every ray and applies the
 // updates of the blocks this thread owns.
 class RayCaster {
@@ -43,9 +51,6 @@ class RayCaster {
     float voxel_size;
     int voxels_per_side;
     float truncation;
-    float behind;  ///< m; the band ends this far behind the surface (distance along a normal)
-    float drop_off_epsilon;
-    float projective_drop_off_epsilon;  ///< projective distances: the band ends at -truncation
     bool drop_off;
     bool carve;
     float max_weight;
@@ -59,21 +64,20 @@ class RayCaster {
 
   // `normal`: unit, towards the sensor, or zero for the projective distance.
   // `front`: the band starts this far in front of the surface (at most the
-  // truncation), m; carving still starts at the origin.
+  // truncation), m; carving still starts at the origin. `behind`: it ends this
+  // far behind it (at most the truncation), m.
   void cast(const Eigen::Vector3f& origin, const Eigen::Vector3f& point, float range,
             const Eigen::Vector3f& normal, float ray_weight, const float* intensity,
-            const common::Rgb* color, float front) {
+            const common::Rgb* color, float front, float behind) {
     const float inv_voxel = 1.0f / p_.voxel_size;
     const bool planar = normal.x() != 0.0f || normal.y() != 0.0f || normal.z() != 0.0f;
     const Eigen::Vector3f dir = (point - origin) / range;
-    // With a normal the band (truncation in front, p_.behind behind) is along the
-    // normal: 1 / cos(incidence) times longer along the ray, at most kMaxStretch.
+    // With a normal the band is along the normal: 1 / cos(incidence) times longer
+    // along the ray, at most kMaxStretch.
     float stretch = 1.0f;
     if (planar) stretch = 1.0f / std::max(-normal.dot(dir), 1.0f / kMaxStretch);
-    // The short band behind the surface goes with the distance along the normal;
-    // projective distances keep the whole truncation behind it.
-    const float behind = planar ? p_.behind : p_.truncation;
-    const float drop_off_epsilon = planar ? p_.drop_off_epsilon : p_.projective_drop_off_epsilon;
+    // The drop-off starts one voxel behind the surface (half the band behind at most).
+    const float drop_off_epsilon = std::min(p_.voxel_size, 0.5f * behind);
     const float start_dist = p_.carve ? 0.0f : std::max(0.0f, range - stretch * front);
     const float end_dist = range + stretch * behind;
     // The segment in voxel units.
@@ -233,7 +237,8 @@ bool TsdfIntegrator::checkHeight(const Eigen::Vector3f& sensor_origin, size_t n,
 }
 
 Eigen::Vector3f TsdfIntegrator::gridNormal(const common::PointCloud& sweep, size_t i, float range,
-                                           Footprint* footprint) const {
+                                           Footprint* footprint, bool* off_plane) const {
+  *off_plane = false;
   const size_t w = sweep.width, h = sweep.height;
   const size_t row = i / w, col = i % w;
   const float max_jump = config_.normal_max_range_jump * range;
@@ -275,7 +280,21 @@ Eigen::Vector3f TsdfIntegrator::gridNormal(const common::PointCloud& sweep, size
   for (int k = 0; k < 4; ++k) {
     const bool used = (k % 2 == 0 ? f.lo[k / 2] : f.hi[k / 2]) != 0.0f;
     if (used && std::abs(normal.dot(sweep.points[neighbours[k]] - sweep.points[i])) > off) {
+      *off_plane = true;
       return Eigen::Vector3f::Zero();
+    }
+  }
+  const bool open_row = (f.lo[0] == 0.0f) != (f.hi[0] == 0.0f);
+  const bool open_column = (f.lo[1] == 0.0f) != (f.hi[1] == 0.0f);
+  if (open_row && open_column && range >= kOpenSideMinRange) {
+    const float steps[2] = {f.a.norm(), f.b.norm()};
+    for (int k = 0; k < 2; ++k) {
+      const float e = std::min(0.5f, kOpenSideVoxels * layer_->voxelSize() / steps[k]);
+      if (f.lo[k] == 0.0f) {
+        f.lo[k] = -e;
+      } else {
+        f.hi[k] = e;
+      }
     }
   }
 
@@ -298,9 +317,11 @@ bool TsdfIntegrator::keepRange(float range, IntegrationStats* stats) const {
 
 void TsdfIntegrator::addRay(const Eigen::Vector3f& origin, const Eigen::Vector3f& point,
                             float range, size_t source, const Eigen::Vector3f& normal,
-                            const Footprint& footprint) {
+                            const Footprint& footprint, bool short_band) {
   const float r = std::max(range, config_.weight_min_range);
-  rays_.push_back(Ray{origin, point, normal, footprint, range, 1.0f / (r * r), source});
+  const bool planar = normal.x() != 0.0f || normal.y() != 0.0f || normal.z() != 0.0f;
+  rays_.push_back(Ray{origin, point, normal, footprint, range, 1.0f / (r * r),
+                      planar || short_band ? behind_ : truncation_, source});
 }
 
 IntegrationStats TsdfIntegrator::integrate(const Eigen::Isometry3f& world_T_sensor,
@@ -367,15 +388,17 @@ IntegrationStats TsdfIntegrator::integrateSweep(const common::PointCloud& sweep,
       continue;
     }
     Footprint footprint;
+    bool off_plane = false;
     const Eigen::Matrix3f& r = world_T_sensor.linear();
-    const Eigen::Vector3f normal = r * gridNormal(sweep, i, range, &footprint);
+    const Eigen::Vector3f normal = r * gridNormal(sweep, i, range, &footprint, &off_plane);
     if (config_.normal_footprint) {
       footprint.a = r * footprint.a;
       footprint.b = r * footprint.b;
     } else {
       footprint = Footprint();
     }
-    addRay(world_T_sensor.translation(), world_T_sensor * p, range, i, normal, footprint);
+    addRay(world_T_sensor.translation(), world_T_sensor * p, range, i, normal, footprint,
+           off_plane);
   }
   castRays(sweep.intensity.empty() ? nullptr : &sweep.intensity,
            sweep.colors.empty() ? nullptr : &sweep.colors, &stats);
@@ -390,10 +413,6 @@ void TsdfIntegrator::castRays(const std::vector<float>* intensity,
   params.voxel_size = layer_->voxelSize();
   params.voxels_per_side = layer_->voxelsPerSide();
   params.truncation = truncation_;
-  // The drop-off starts one voxel behind the surface (half the band behind at most).
-  params.behind = behind_;
-  params.drop_off_epsilon = std::min(params.voxel_size, 0.5f * behind_);
-  params.projective_drop_off_epsilon = std::min(params.voxel_size, 0.5f * truncation_);
   params.drop_off = config_.weight_drop_off;
   params.carve = config_.carve_free_space;
   params.max_weight = config_.max_weight;
@@ -415,7 +434,8 @@ void TsdfIntegrator::castRays(const std::vector<float>* intensity,
       const float sb = lb > max_step ? max_step / lb : 1.0f;
       const float ea = (f.hi[0] - f.lo[0]) * la * sa, eb = (f.hi[1] - f.lo[1]) * lb * sb;
       if (ea <= voxel && eb <= voxel) {
-        caster->cast(ray.origin, ray.point, ray.range, ray.normal, ray.weight, i, c, truncation_);
+        caster->cast(ray.origin, ray.point, ray.range, ray.normal, ray.weight, i, c, truncation_,
+                     ray.behind);
         continue;
       }
       // Rays through the footprint a voxel apart or less, each with the ray's
@@ -433,7 +453,7 @@ void TsdfIntegrator::castRays(const std::vector<float>* intensity,
           if (!(range > 0.0f)) continue;
           const bool central = std::abs(u) + std::abs(v) < 1e-6f;
           caster->cast(ray.origin, q, range, ray.normal, ray.weight, i, c,
-                       central ? truncation_ : front);
+                       central ? truncation_ : front, ray.behind);
         }
       }
     }

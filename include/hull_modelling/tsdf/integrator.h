@@ -37,7 +37,9 @@ struct IntegratorConfig {
   /// With a normal (normal_distance), the band ends this many voxels behind the
   /// surface (at most truncation_voxels; 0: at the truncation distance). A short
   /// band keeps the rays that hit one side of a thin part (railings, posts) from
-  /// marking the free space on its other side as behind a surface. Projective
+  /// marking the free space on its other side as behind a surface. So does the
+  /// projective distance of a return whose normal was rejected because a grid
+  /// neighbour lay off its tangent plane (an edge, a thin part). Other projective
   /// distances (no normal found, unorganized points) keep the whole truncation
   /// behind the surface: a short band would cut into surfaces seen obliquely.
   float behind_truncation_voxels = 0.0f;
@@ -123,8 +125,9 @@ struct IntegrationStats {
 /// The share of the surface a return stands for (IntegratorConfig::
 /// normal_footprint), on its tangent plane: point + u a + v b for u, v in
 /// [lo, hi], a and b one grid step along the row and the column, lo -1/2 (hi
-/// 1/2) towards a neighbour that took part in the normal, else 0; the ray alone
-/// when a and b are zero.
+/// 1/2) towards a neighbour that took part in the normal, else 0 (or a little
+/// past the return, far away, when both directions have one such neighbour);
+/// the ray alone when a and b are zero.
 struct Footprint {
   Eigen::Vector3f a = Eigen::Vector3f::Zero(), b = Eigen::Vector3f::Zero();
   Eigen::Vector2f lo = Eigen::Vector2f::Zero(), hi = Eigen::Vector2f::Zero();  ///< u, v
@@ -184,6 +187,7 @@ class TsdfIntegrator {
     Footprint footprint;
     float range;
     float weight;
+    float behind;   ///< the band ends this far behind the surface, m
     size_t source;  ///< index of the point in the input
   };
 
@@ -191,14 +195,17 @@ class TsdfIntegrator {
   bool checkHeight(const Eigen::Vector3f& sensor_origin, size_t n, IntegrationStats* stats);
   /// Range checks of one point; false (and counts) when it is dropped.
   bool keepRange(float range, IntegrationStats* stats) const;
+  /// The band behind the surface is short (behind_) with a normal or with
+  /// `short_band`, else the whole truncation.
   void addRay(const Eigen::Vector3f& origin, const Eigen::Vector3f& point, float range,
               size_t source, const Eigen::Vector3f& normal = Eigen::Vector3f::Zero(),
-              const Footprint& footprint = Footprint());
+              const Footprint& footprint = Footprint(), bool short_band = false);
   /// The unit surface normal at point i of an organized sweep (sensor frame,
   /// towards the sensor) from its grid neighbours, and its footprint (sensor
-  /// frame); zero when none is found.
+  /// frame); zero when none is found, with `off_plane` set when it was rejected
+  /// for a neighbour off its tangent plane.
   Eigen::Vector3f gridNormal(const common::PointCloud& sweep, size_t i, float range,
-                             Footprint* footprint) const;
+                             Footprint* footprint, bool* off_plane) const;
   void castRays(const std::vector<float>* intensity, const std::vector<common::Rgb>* colors,
                 IntegrationStats* stats);
 

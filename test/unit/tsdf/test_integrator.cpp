@@ -921,6 +921,25 @@ TEST(TsdfIntegrator, BandBehindTheSurfaceEndsAtBehindTruncation) {
   EXPECT_NEAR(p22->distance, -0.25, 1e-5);
   EXPECT_NEAR(p22->weight, 0.4 * w, 1e-6);
 
+  // A return whose normal is rejected for its neighbours off its tangent plane
+  // (the centre 9 cm behind them: an edge) also takes the projective distance,
+  // but with the short band: 0.06 m behind it full weight, 0.16 m 0.4 of it,
+  // 0.26 m outside.
+  grid.points[4].x() = 2.04f;
+  TsdfLayer edge(0.1f, 8);
+  TsdfIntegrator edge_integrator(&edge, config);
+  edge_integrator.integrateSweep(grid, [&](double) { return pose; });
+  const double we = 1.0 / (2.04 * 2.04);
+  const TsdfVoxel* e21 = edge.voxel(Index3(21, 0, 0));
+  const TsdfVoxel* e22 = edge.voxel(Index3(22, 0, 0));
+  const TsdfVoxel* e23 = edge.voxel(Index3(23, 0, 0));
+  ASSERT_TRUE(e21 != nullptr && e22 != nullptr && e23 != nullptr);
+  EXPECT_NEAR(e21->distance, -0.06, 1e-5);
+  EXPECT_NEAR(e21->weight, we, 1e-7);
+  EXPECT_NEAR(e22->distance, -0.16, 1e-5);
+  EXPECT_NEAR(e22->weight, 0.4 * we, 1e-6);
+  EXPECT_EQ(e23->weight, 0.0f);
+
   std::vector<IntegratorConfig> bad(7, testConfig());
   bad[0].behind_truncation_voxels = -1.0f;
   bad[1].normal_max_range_jump = 0.0f;
@@ -931,6 +950,34 @@ TEST(TsdfIntegrator, BandBehindTheSurfaceEndsAtBehindTruncation) {
   bad[6].normal_max_off_plane_voxels = 0.0f;
   for (const IntegratorConfig& c : bad) {
     EXPECT_THROW(TsdfIntegrator(&layer, c), std::invalid_argument);
+  }
+}
+
+TEST(TsdfIntegratorNormals, FarCornerReturnStandsForItsOwnVoxel) {
+  // A 2x2 grid on the plane x = 30 m, 0.3 m (3 voxels) apart: each return has a
+  // neighbour on one side only along the row and the column. The footprint of
+  // the corner return at (y, z) = (0.07, 0.07) reaches half a voxel past it, so
+  // its own voxels are observed, and no farther.
+  IntegratorConfig config = IntegratorConfig::forLidar();
+  config.height_threshold = -std::numeric_limits<float>::infinity();
+  TsdfLayer layer(0.1f, 8);
+  TsdfIntegrator integrator(&layer, config);
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+  pose.translation() = Eigen::Vector3d(0.05, 0.07, 0.07);
+  common::PointCloud grid;
+  grid.width = 2;
+  grid.height = 2;
+  for (int r = 0; r < 2; ++r) {
+    for (int c = 0; c < 2; ++c) grid.points.emplace_back(29.95f, 0.3f * c, 0.3f * r);
+  }
+  integrator.integrateSweep(grid, [&](double) { return pose; });
+  const TsdfVoxel* own = layer.voxel(Index3(299, 0, 0));  // centre 0.05 m in front
+  ASSERT_NE(own, nullptr);
+  EXPECT_GT(own->weight, 0.0f);
+  EXPECT_NEAR(own->distance, 0.05, 1e-4);
+  for (const Index3& past : {Index3(299, -1, 0), Index3(299, 0, -1)}) {
+    const TsdfVoxel* v = layer.voxel(past);
+    EXPECT_TRUE(v == nullptr || v->weight == 0.0f);
   }
 }
 

@@ -9,10 +9,8 @@
 // with a stamp that repeats or goes back are skipped and counted (a jump back
 // beyond time_jump, a bag that loops, starts a new map); /diagnostics tells.
 
-#include <atomic>
 #include <cstdint>
 #include <memory>
-#include <mutex>
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -98,7 +96,6 @@ class MonoOdometryNode {
 
  private:
   void skip(size_t* counter, const std::string& why) {
-    const std::lock_guard<std::mutex> lock(mutex_);
     ++*counter;
     last_skip_ = why;
     ROS_WARN_THROTTLE(config_.warning_period, "mono_odometry: %s", why.c_str());
@@ -139,7 +136,8 @@ class MonoOdometryNode {
     frames::GrayImage gray;
     try {
       gray = conversions::grayFromMsg(*msg);
-      if (gray.width != camera_.width || gray.height != camera_.height) {
+      if (static_cast<uint32_t>(gray.width) != camera_.width ||
+          static_cast<uint32_t>(gray.height) != camera_.height) {
         throw std::invalid_argument("image of " + std::to_string(gray.width) + " x " +
                                     std::to_string(gray.height) + ", the camera's is " +
                                     std::to_string(camera_.width) + " x " +
@@ -152,14 +150,11 @@ class MonoOdometryNode {
     const ros::WallTime start = ros::WallTime::now();
     const fusion::MonoFrame frame = odometry_->track(gray, stamp);
     const double ms = (ros::WallTime::now() - start).toSec() * 1e3;
-    {
-      const std::lock_guard<std::mutex> lock(mutex_);
-      last_ = frame;
-      last_.features.clear();
-      ms_ = ms;
-      ++tracked_frames_;
-      poses_ += frame.has_pose;
-    }
+    last_ = frame;
+    last_.features.clear();
+    ms_ = ms;
+    ++tracked_frames_;
+    poses_ += frame.has_pose;
     if (frame.new_map) {
       std_msgs::UInt32 id;
       id.data = frame.map_id;
@@ -195,7 +190,6 @@ class MonoOdometryNode {
   }
 
   void diagnose(diagnostic_updater::DiagnosticStatusWrapper& s) {
-    const std::lock_guard<std::mutex> lock(mutex_);
     if (!odometry_) {
       s.summary(diagnostic_msgs::DiagnosticStatus::WARN, "no camera_info yet");
     } else if (last_.state == fusion::TrackingState::kLost) {
@@ -207,7 +201,7 @@ class MonoOdometryNode {
     }
     s.add("state", stateName(last_.state));
     s.add("map_id", last_.map_id);
-    s.add("received", received_.load());
+    s.add("received", received_);
     s.add("tracked_frames", tracked_frames_);
     s.add("poses", poses_);
     s.add("keypoints", last_.keypoints);
@@ -232,11 +226,10 @@ class MonoOdometryNode {
   ros::WallTimer diagnostic_timer_;
   diagnostic_updater::Updater updater_;
   tf2_ros::TransformBroadcaster broadcaster_;
-  std::mutex mutex_;  // guards what diagnose reads
   fusion::MonoFrame last_;
-  std::atomic<size_t> received_{0};
-  size_t tracked_frames_ = 0, poses_ = 0, skipped_no_camera_ = 0, skipped_malformed_ = 0,
-         skipped_stamp_ = 0, bad_camera_info_ = 0, restarts_ = 0;
+  // The callbacks and the diagnostic timer all run on the one spinner thread.
+  size_t received_ = 0, tracked_frames_ = 0, poses_ = 0, skipped_no_camera_ = 0,
+         skipped_malformed_ = 0, skipped_stamp_ = 0, bad_camera_info_ = 0, restarts_ = 0;
   double ms_ = 0.0;
   std::string last_skip_;
 };

@@ -9,10 +9,8 @@
 // pings and pings without a frame to match against are counted on
 // /diagnostics; without matches the last estimate is kept and marked stale.
 
-#include <atomic>
 #include <map>
 #include <memory>
-#include <mutex>
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -117,13 +115,9 @@ class SonarCameraScaleNode {
     }
   }
 
-  void newMap(const std_msgs::UInt32::ConstPtr& msg) {
-    const std::lock_guard<std::mutex> lock(mutex_);
-    map_id_ = msg->data;
-  }
+  void newMap(const std_msgs::UInt32::ConstPtr& msg) { map_id_ = msg->data; }
 
   void odometry(const nav_msgs::Odometry::ConstPtr& msg) {
-    const std::lock_guard<std::mutex> lock(mutex_);
     Pending& p = pending_[msg->header.stamp.toSec()];
     p.odom = *msg;
     if (camera_frame_.empty()) camera_frame_ = msg->child_frame_id;
@@ -131,7 +125,6 @@ class SonarCameraScaleNode {
   }
 
   void features(const sensor_msgs::PointCloud2::ConstPtr& msg) {
-    const std::lock_guard<std::mutex> lock(mutex_);
     pending_[msg->header.stamp.toSec()].features = *msg;
     frameReady(msg->header.stamp.toSec());
   }
@@ -214,10 +207,8 @@ class SonarCameraScaleNode {
       ping = conversions::pingFromMsg(*msg);
       sonar::validatePing(ping);
     } catch (const std::exception& e) {
-      const std::lock_guard<std::mutex> lock(mutex_);
       return skip(&skipped_malformed_, e.what());
     }
-    const std::lock_guard<std::mutex> lock(mutex_);
     if (!ensurePipeline(msg->header.frame_id, msg->header.stamp)) return;
     fusion::ScaleUpdate up;
     try {
@@ -243,7 +234,6 @@ class SonarCameraScaleNode {
   }
 
   void diagnose(diagnostic_updater::DiagnosticStatusWrapper& s) {
-    const std::lock_guard<std::mutex> lock(mutex_);
     const fusion::ScaleEstimate e = pipeline_ ? pipeline_->estimate() : fusion::ScaleEstimate();
     if (!pipeline_) {
       s.summary(diagnostic_msgs::DiagnosticStatus::WARN,
@@ -255,7 +245,7 @@ class SonarCameraScaleNode {
     } else {
       s.summary(diagnostic_msgs::DiagnosticStatus::OK, "estimating");
     }
-    s.add("received", received_.load());
+    s.add("received", received_);
     s.add("pings_used", used_);
     s.add("frames", frames_);
     s.add("matches", matches_);
@@ -287,10 +277,9 @@ class SonarCameraScaleNode {
   std::vector<ros::Subscriber> subs_;
   ros::WallTimer diagnostic_timer_;
   diagnostic_updater::Updater updater_;
-  std::mutex mutex_;  // guards the pipeline and the counters
-  std::atomic<size_t> received_{0};
-  size_t used_ = 0, frames_ = 0, matches_ = 0, skipped_no_camera_ = 0, skipped_no_tf_ = 0,
-         skipped_no_frame_ = 0, skipped_malformed_ = 0, bad_camera_info_ = 0;
+  // The callbacks and the diagnostic timer all run on the one spinner thread.
+  size_t received_ = 0, used_ = 0, frames_ = 0, matches_ = 0, skipped_no_camera_ = 0,
+         skipped_no_tf_ = 0, skipped_no_frame_ = 0, skipped_malformed_ = 0, bad_camera_info_ = 0;
   std::string last_skip_;
 };
 

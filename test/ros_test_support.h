@@ -7,12 +7,15 @@
 #include <cmath>
 #include <condition_variable>
 #include <cstddef>
+#include <map>
 #include <mutex>
 #include <optional>
 #include <string>
+#include <utility>
 #include <variant>
 #include <vector>
 
+#include <diagnostic_msgs/DiagnosticArray.h>
 #include <gtest/gtest.h>
 #include <ros/ros.h>
 
@@ -108,6 +111,50 @@ inline void expectParametersAtDefaults(const std::string& node,
         p.field);
   }
 }
+
+/// A diagnostic status's key-values.
+struct DiagnosticValues {
+  std::map<std::string, std::string> values;
+  bool empty() const { return values.empty(); }
+  /// The value of `key` as a count; 0 when absent.
+  size_t count(const std::string& key) const {
+    const auto it = values.find(key);
+    return it == values.end() ? 0 : std::stoul(it->second);
+  }
+};
+
+/// The latest values of each /diagnostics status whose name holds one of `nodes`.
+class DiagnosticsCollector {
+ public:
+  DiagnosticsCollector(ros::NodeHandle& nh, std::vector<std::string> nodes)
+      : nodes_(std::move(nodes)) {
+    sub_ = nh.subscribe<diagnostic_msgs::DiagnosticArray>("/diagnostics", 50,
+                                                          &DiagnosticsCollector::onMessage, this);
+  }
+  DiagnosticValues latest(const std::string& node) const {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    const auto it = latest_.find(node);
+    return it == latest_.end() ? DiagnosticValues() : it->second;
+  }
+
+ private:
+  void onMessage(const diagnostic_msgs::DiagnosticArray::ConstPtr& msg) {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    for (const diagnostic_msgs::DiagnosticStatus& s : msg->status) {
+      for (const std::string& node : nodes_) {
+        if (s.name.find(node) == std::string::npos) continue;
+        DiagnosticValues v;
+        for (const diagnostic_msgs::KeyValue& kv : s.values) v.values[kv.key] = kv.value;
+        latest_[node] = v;
+      }
+    }
+  }
+
+  std::vector<std::string> nodes_;
+  mutable std::mutex mutex_;
+  std::map<std::string, DiagnosticValues> latest_;
+  ros::Subscriber sub_;
+};
 
 }  // namespace test
 }  // namespace hull_modelling

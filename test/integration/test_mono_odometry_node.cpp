@@ -9,7 +9,6 @@
 #include <string>
 #include <vector>
 
-#include <diagnostic_msgs/DiagnosticArray.h>
 #include <gtest/gtest.h>
 #include <nav_msgs/Odometry.h>
 #include <ros/ros.h>
@@ -35,14 +34,7 @@ namespace {
 const std::string kNode = "/mono_odometry";
 const std::string kFrame = "auv/camera_optical";
 
-// The latest status of the node's diagnostics, as numbers by key.
-struct Status {
-  std::map<std::string, std::string> values;
-  size_t count(const std::string& key) const {
-    const auto it = values.find(key);
-    return it == values.end() ? 0 : std::stoul(it->second);
-  }
-};
+using Status = test::DiagnosticValues;
 
 class MonoOdometryNode : public ::testing::Test {
  protected:
@@ -56,8 +48,7 @@ class MonoOdometryNode : public ::testing::Test {
     images_ = new ros::Publisher(nh_->advertise<sensor_msgs::Image>("/auv/camera/image_raw", 10));
     info_ = new ros::Publisher(
         nh_->advertise<sensor_msgs::CameraInfo>("/auv/camera/camera_info", 1, true));
-    diagnostics_ = new ros::Subscriber(
-        nh_->subscribe<diagnostic_msgs::DiagnosticArray>("/diagnostics", 20, &onDiagnostics));
+    diagnostics_ = new test::DiagnosticsCollector(*nh_, {"mono_odometry"});
     odom_ =
         new ros::Subscriber(nh_->subscribe<nav_msgs::Odometry>(kNode + "/odom", 100, &onOdometry));
     features_ = new test::Latest<sensor_msgs::PointCloud2>(*nh_, kNode + "/features");
@@ -68,23 +59,11 @@ class MonoOdometryNode : public ::testing::Test {
   }
   static void TearDownTestSuite() { spinner_->stop(); }
 
-  static void onDiagnostics(const diagnostic_msgs::DiagnosticArray::ConstPtr& msg) {
-    for (const diagnostic_msgs::DiagnosticStatus& s : msg->status) {
-      if (s.name.find("mono_odometry") == std::string::npos) continue;
-      Status st;
-      for (const diagnostic_msgs::KeyValue& kv : s.values) st.values[kv.key] = kv.value;
-      const std::lock_guard<std::mutex> lock(mutex_);
-      status_ = st;
-    }
-  }
   static void onOdometry(const nav_msgs::Odometry::ConstPtr& msg) {
     const std::lock_guard<std::mutex> lock(mutex_);
     odometry_.push_back(*msg);
   }
-  static Status status() {
-    const std::lock_guard<std::mutex> lock(mutex_);
-    return status_;
-  }
+  static Status status() { return diagnostics_->latest("mono_odometry"); }
   static size_t odometryCount() {
     const std::lock_guard<std::mutex> lock(mutex_);
     return odometry_.size();
@@ -121,12 +100,12 @@ class MonoOdometryNode : public ::testing::Test {
   static ros::NodeHandle* nh_;
   static sim::AuvRecording* rec_;
   static ros::Publisher *images_, *info_;
-  static ros::Subscriber *diagnostics_, *odom_;
+  static test::DiagnosticsCollector* diagnostics_;
+  static ros::Subscriber* odom_;
   static test::Latest<sensor_msgs::PointCloud2>* features_;
   static test::Latest<std_msgs::UInt32>* new_map_;
   static ros::AsyncSpinner* spinner_;
   static std::mutex mutex_;
-  static Status status_;
   static std::vector<nav_msgs::Odometry> odometry_;
 };
 
@@ -134,13 +113,12 @@ ros::NodeHandle* MonoOdometryNode::nh_ = nullptr;
 sim::AuvRecording* MonoOdometryNode::rec_ = nullptr;
 ros::Publisher* MonoOdometryNode::images_ = nullptr;
 ros::Publisher* MonoOdometryNode::info_ = nullptr;
-ros::Subscriber* MonoOdometryNode::diagnostics_ = nullptr;
+test::DiagnosticsCollector* MonoOdometryNode::diagnostics_ = nullptr;
 ros::Subscriber* MonoOdometryNode::odom_ = nullptr;
 test::Latest<sensor_msgs::PointCloud2>* MonoOdometryNode::features_ = nullptr;
 test::Latest<std_msgs::UInt32>* MonoOdometryNode::new_map_ = nullptr;
 ros::AsyncSpinner* MonoOdometryNode::spinner_ = nullptr;
 std::mutex MonoOdometryNode::mutex_;
-Status MonoOdometryNode::status_;
 std::vector<nav_msgs::Odometry> MonoOdometryNode::odometry_;
 
 }  // namespace

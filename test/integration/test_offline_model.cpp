@@ -37,6 +37,15 @@ ToolRun run(const std::string& args) {
   return test::runCommand(std::string(OFFLINE_MODEL_EXE) + " " + args);
 }
 
+/// Writes the survey of `c` quietly into `dir`, its ground-truth cloud 2 m
+/// apart; the bag's path.
+std::string writeSurvey(const sim::SurveyConfig& c, const TempDir& dir) {
+  conversions::SurveyWriteOptions o;
+  o.cloud_spacing = 2.0;
+  o.quiet = true;
+  return conversions::writeSurvey(c, dir.path(), o).bag_path;
+}
+
 size_t lineCount(const std::string& text) {
   return static_cast<size_t>(std::count(text.begin(), text.end(), '\n'));
 }
@@ -275,10 +284,7 @@ TEST(OfflineModelTsdf, FusesAlongGivenPosesIntoAMapWhoseSurfaceIsTheQuay) {
   c.motion = sim::VesselMotionConfig();
   c.motion.stopWaves();
   c.motion.tide_amplitude = 0.0;
-  conversions::SurveyWriteOptions o;
-  o.cloud_spacing = 2.0;
-  o.quiet = true;
-  const std::string bag = conversions::writeSurvey(c, dir.path(), o).bag_path;
+  const std::string bag = writeSurvey(c, dir);
   TempDir out;
   const ToolRun r = run("--bag " + bag + " --out " + out.path() + " --poses " +
                         dir.file("ground_truth/mav.tum") + " --voxel-size 0.1 --quiet");
@@ -384,10 +390,7 @@ TEST(OfflineModelSonar, BuildsTheInspectionMapOfAnAuvBagOnTheTrueHull) {
   c.skip = 240.0;
   c.duration = 6.0;
   c.auv_camera_rate = 0.0;
-  conversions::SurveyWriteOptions o;
-  o.cloud_spacing = 2.0;
-  o.quiet = true;
-  const std::string bag = conversions::writeSurvey(c, dir.path(), o).bag_path;
+  const std::string bag = writeSurvey(c, dir);
   ASSERT_LT(sim::SurveySimulator(c).trajectory().state(c.start_time + 3.0).tilt, -0.6);
   // Along the true poses: the map in `hull`, against the true hull.
   TempDir out;
@@ -448,10 +451,7 @@ TEST(OfflineModelAuv, ScalesTheVisualOdometryOfAnAuvBagToTheTruePath) {
   c.scenario = "auv";
   c.seed = 7;
   c.duration = 20.0;
-  conversions::SurveyWriteOptions o;
-  o.cloud_spacing = 2.0;
-  o.quiet = true;
-  const std::string bag = conversions::writeSurvey(c, dir.path(), o).bag_path;
+  const std::string bag = writeSurvey(c, dir);
   TempDir out;
   const ToolRun r = run("--pipeline auv --bag " + bag + " --out " + out.path() + " --quiet");
   ASSERT_EQ(r.status, 0) << r.output;
@@ -496,10 +496,7 @@ TEST_F(OfflineModel, AuvPipelineOnABagWithoutCameraOrSonarSaysSo) {
   c.scenario = "auv";
   c.duration = 2.0;
   c.auv_camera_rate = 0.0;
-  conversions::SurveyWriteOptions o;
-  o.cloud_spacing = 2.0;
-  o.quiet = true;
-  const std::string bag = conversions::writeSurvey(c, dir.path(), o).bag_path;
+  const std::string bag = writeSurvey(c, dir);
   const ToolRun n = run("--pipeline auv --bag " + bag + " --out " + out.path() + " --quiet");
   EXPECT_NE(n.status, 0);
   EXPECT_NE(n.output.find("no usable camera_info on /auv/camera/camera_info"), std::string::npos)

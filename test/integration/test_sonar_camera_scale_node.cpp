@@ -11,7 +11,6 @@
 #include <string>
 #include <vector>
 
-#include <diagnostic_msgs/DiagnosticArray.h>
 #include <gtest/gtest.h>
 #include <nav_msgs/Odometry.h>
 #include <ros/ros.h>
@@ -32,12 +31,7 @@ using namespace hull_modelling;
 
 namespace {
 
-using Values = std::map<std::string, std::string>;
-
-size_t count(const Values& v, const std::string& key) {
-  const auto it = v.find(key);
-  return it == v.end() ? 0 : std::stoul(it->second);
-}
+using Values = test::DiagnosticValues;
 
 class SonarCameraScaleNode : public ::testing::Test {
  protected:
@@ -55,10 +49,10 @@ class SonarCameraScaleNode : public ::testing::Test {
         nh_->advertise<hull_modelling::ProjectedSonarImage>("/auv/sonar/image", 10));
     static_tf_ = new tf2_ros::StaticTransformBroadcaster;
     subs_ = new std::vector<ros::Subscriber>{
-        nh_->subscribe<diagnostic_msgs::DiagnosticArray>("/diagnostics", 50, &onDiagnostics),
         nh_->subscribe<nav_msgs::Odometry>("/mono_odometry/odom", 200, &onVisual),
         nh_->subscribe<nav_msgs::Odometry>("/sonar_camera_scale/scaled_odom", 200, &onMetric),
         nh_->subscribe<hull_modelling::ScaleEstimate>("/sonar_camera_scale/scale", 500, &onScale)};
+    diagnostics_ = new test::DiagnosticsCollector(*nh_, {"sonar_camera_scale", "mono_odometry"});
     spinner_ = new ros::AsyncSpinner(2);
     spinner_->start();
     ASSERT_TRUE(test::waitFor(
@@ -67,18 +61,6 @@ class SonarCameraScaleNode : public ::testing::Test {
   }
   static void TearDownTestSuite() { spinner_->stop(); }
 
-  static void onDiagnostics(const diagnostic_msgs::DiagnosticArray::ConstPtr& msg) {
-    const std::lock_guard<std::mutex> lock(mutex_);
-    for (const diagnostic_msgs::DiagnosticStatus& s : msg->status) {
-      Values v;
-      for (const diagnostic_msgs::KeyValue& kv : s.values) v[kv.key] = kv.value;
-      if (s.name.find("sonar_camera_scale") != std::string::npos) {
-        scale_status_ = v;
-      } else if (s.name.find("mono_odometry") != std::string::npos) {
-        mono_status_ = v;
-      }
-    }
-  }
   static void onVisual(const nav_msgs::Odometry::ConstPtr& m) {
     const std::lock_guard<std::mutex> lock(mutex_);
     visual_.push_back(*m);
@@ -91,23 +73,20 @@ class SonarCameraScaleNode : public ::testing::Test {
     const std::lock_guard<std::mutex> lock(mutex_);
     scales_.push_back(*m);
   }
-  static Values values(const std::string& node) {
-    const std::lock_guard<std::mutex> lock(mutex_);
-    return node == "mono_odometry" ? mono_status_ : scale_status_;
-  }
+  static Values values(const std::string& node) { return diagnostics_->latest(node); }
 
   static hull_modelling::ProjectedSonarImage pingMsg(size_t k) {
     return conversions::sonarPingMsg("auv", rec_->pings[k].first, rec_->pings[k].second);
   }
   // Publishes a ping and waits until the scale node has counted it.
   static Values publishPing(const hull_modelling::ProjectedSonarImage& msg) {
-    const size_t before = count(values("sonar_camera_scale"), "received");
+    const size_t before = values("sonar_camera_scale").count("received");
     pings_->publish(msg);
     Values v;
     EXPECT_TRUE(test::waitFor(
         [&] {
           v = values("sonar_camera_scale");
-          return count(v, "received") > before;
+          return v.count("received") > before;
         },
         20.0));
     return v;
@@ -115,13 +94,13 @@ class SonarCameraScaleNode : public ::testing::Test {
   // Publishes an image and waits until the odometry has handled it and the
   // scale node has taken the frame it gave, if any.
   static void publishImage(size_t k) {
-    const size_t before = count(values("mono_odometry"), "tracked_frames");
+    const size_t before = values("mono_odometry").count("tracked_frames");
     images_->publish(
         conversions::cameraImageMsg("auv", rec_->images[k].first, rec_->images[k].second));
     EXPECT_TRUE(test::waitFor(
         [&] {
           const Values m = values("mono_odometry"), s = values("sonar_camera_scale");
-          return count(m, "tracked_frames") > before && count(s, "frames") == count(m, "poses");
+          return m.count("tracked_frames") > before && s.count("frames") == m.count("poses");
         },
         20.0))
         << "image " << k;
@@ -145,7 +124,7 @@ class SonarCameraScaleNode : public ::testing::Test {
   static std::vector<ros::Subscriber>* subs_;
   static ros::AsyncSpinner* spinner_;
   static std::mutex mutex_;
-  static Values mono_status_, scale_status_;
+  static test::DiagnosticsCollector* diagnostics_;
   static std::vector<nav_msgs::Odometry> visual_, metric_;
   static std::vector<hull_modelling::ScaleEstimate> scales_;
 };
@@ -159,7 +138,7 @@ tf2_ros::StaticTransformBroadcaster* SonarCameraScaleNode::static_tf_ = nullptr;
 std::vector<ros::Subscriber>* SonarCameraScaleNode::subs_ = nullptr;
 ros::AsyncSpinner* SonarCameraScaleNode::spinner_ = nullptr;
 std::mutex SonarCameraScaleNode::mutex_;
-Values SonarCameraScaleNode::mono_status_, SonarCameraScaleNode::scale_status_;
+test::DiagnosticsCollector* SonarCameraScaleNode::diagnostics_ = nullptr;
 std::vector<nav_msgs::Odometry> SonarCameraScaleNode::visual_, SonarCameraScaleNode::metric_;
 std::vector<hull_modelling::ScaleEstimate> SonarCameraScaleNode::scales_;
 
@@ -190,18 +169,18 @@ TEST_F(SonarCameraScaleNode, TheConfigFileGivesEveryCoreParameterItsDefault) {
 // malformed one, each skipped and counted.
 TEST_F(SonarCameraScaleNode, PingsWithoutCameraTransformOrShapeAreCounted) {
   Values v = publishPing(pingMsg(0));
-  EXPECT_EQ(count(v, "skipped_no_camera"), 1u);
+  EXPECT_EQ(v.count("skipped_no_camera"), 1u);
   sensor_msgs::CameraInfo info = conversions::cameraInfo(rec_->config().auv_camera);
   info.header.frame_id = "auv/camera_optical";
   info_->publish(info);
   ros::WallDuration(0.3).sleep();
   v = publishPing(pingMsg(0));
-  EXPECT_EQ(count(v, "skipped_no_tf"), 1u);
+  EXPECT_EQ(v.count("skipped_no_tf"), 1u);
   hull_modelling::ProjectedSonarImage bad = pingMsg(0);
   bad.image.data.resize(bad.image.data.size() / 2);
   v = publishPing(bad);
-  EXPECT_EQ(count(v, "skipped_malformed"), 1u);
-  EXPECT_EQ(count(v, "pings_used"), 0u);
+  EXPECT_EQ(v.count("skipped_malformed"), 1u);
+  EXPECT_EQ(v.count("pings_used"), 0u);
 }
 
 TEST_F(SonarCameraScaleNode, TheScaledOdometryFollowsTheTrueCamera) {
@@ -218,8 +197,8 @@ TEST_F(SonarCameraScaleNode, TheScaledOdometryFollowsTheTrueCamera) {
     }
   }
   const Values v = values("sonar_camera_scale");
-  EXPECT_GE(count(v, "pings_used"), rec_->pings.size() * 3 / 4);
-  EXPECT_EQ(count(v, "map_id"), 1u);
+  EXPECT_GE(v.count("pings_used"), rec_->pings.size() * 3 / 4);
+  EXPECT_EQ(v.count("map_id"), 1u);
   const std::lock_guard<std::mutex> lock(mutex_);
   ASSERT_FALSE(scales_.empty());
   // The odometry's true scale: of the similarity that fits it to the true camera.
@@ -251,7 +230,7 @@ TEST_F(SonarCameraScaleNode, TheScaledOdometryFollowsTheTrueCamera) {
   ASSERT_GE(metric.size(), visual.size() / 2);
   const common::TrajectoryError se3 = common::absoluteTrajectoryError(metric, truth, true, false);
   std::printf("scale %.4f (true %.4f, %zu pings used), metric ATE %.3f m over %.2f m\n", last.scale,
-              sim3.scale, count(v, "pings_used"), se3.rmse, se3.path_length);
+              sim3.scale, v.count("pings_used"), se3.rmse, se3.path_length);
   ASSERT_GT(se3.path_length, 1.0);
   EXPECT_LT(se3.rmse / se3.path_length, 0.04) << se3.rmse << " m over " << se3.path_length;
 }

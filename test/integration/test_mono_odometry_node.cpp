@@ -4,8 +4,8 @@
 // are skipped and counted, and a time jump back starts a new map.
 
 #include <cmath>
-#include <map>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <vector>
 

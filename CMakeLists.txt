@@ -349,6 +349,7 @@ add_library(hull_modelling_mesh
   src/mesh/compare.cpp
   src/mesh/colour.cpp
   src/mesh/completeness.cpp
+  src/mesh/ray_query.cpp
   src/mesh/refine.cpp
 )
 target_include_directories(hull_modelling_mesh PUBLIC include)
@@ -367,6 +368,7 @@ hull_modelling_add_test(test_mesh
     test/unit/mesh/test_closest_point.cpp
     test/unit/mesh/test_compare.cpp
     test/unit/mesh/test_completeness.cpp
+    test/unit/mesh/test_ray_query.cpp
     test/unit/mesh/test_refine.cpp
   LIBS hull_modelling_mesh)
 hull_modelling_add_executable(refine_mesh

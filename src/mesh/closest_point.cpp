@@ -1,13 +1,13 @@
 #include "hull_modelling/mesh/closest_point.h"
 
-#include <embree3/rtcore.h>
-
 #include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <stdexcept>
 #include <string>
 #include <thread>
+
+#include "embree_scene.h"
 
 namespace hull_modelling {
 namespace mesh {
@@ -39,15 +39,9 @@ Eigen::Vector3d closestPointOnTriangle(const Eigen::Vector3d& p, const Eigen::Ve
 }
 
 struct ClosestPointQuery::Impl {
-  RTCDevice device = nullptr;
-  RTCScene scene = nullptr;
   std::vector<Eigen::Vector3d> vertices;
   std::vector<Eigen::Vector3i> triangles;
-
-  ~Impl() {
-    if (scene) rtcReleaseScene(scene);
-    if (device) rtcReleaseDevice(device);
-  }
+  std::unique_ptr<EmbreeScene> embree;
 };
 
 namespace {
@@ -88,32 +82,7 @@ ClosestPointQuery::ClosestPointQuery(const common::TriangleMesh& mesh)
   for (const auto& p : mesh.vertices.points) impl_->vertices.push_back(p.cast<double>());
   impl_->triangles = mesh.triangles;
 
-  impl_->device = rtcNewDevice(nullptr);
-  if (!impl_->device) {
-    throw std::runtime_error("cannot create an Embree device (error " +
-                             std::to_string(rtcGetDeviceError(nullptr)) + ")");
-  }
-  impl_->scene = rtcNewScene(impl_->device);
-  rtcSetSceneBuildQuality(impl_->scene, RTC_BUILD_QUALITY_MEDIUM);
-  RTCGeometry geometry = rtcNewGeometry(impl_->device, RTC_GEOMETRY_TYPE_TRIANGLE);
-  const auto& points = mesh.vertices.points;
-  float* v = static_cast<float*>(rtcSetNewGeometryBuffer(
-      geometry, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), points.size()));
-  for (size_t i = 0; i < points.size(); ++i) {
-    v[3 * i] = points[i].x();
-    v[3 * i + 1] = points[i].y();
-    v[3 * i + 2] = points[i].z();
-  }
-  unsigned* idx = static_cast<unsigned*>(
-      rtcSetNewGeometryBuffer(geometry, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
-                              3 * sizeof(unsigned), mesh.triangles.size()));
-  for (size_t i = 0; i < mesh.triangles.size(); ++i) {
-    for (int k = 0; k < 3; ++k) idx[3 * i + k] = static_cast<unsigned>(mesh.triangles[i][k]);
-  }
-  rtcCommitGeometry(geometry);
-  rtcAttachGeometry(impl_->scene, geometry);
-  rtcReleaseGeometry(geometry);
-  rtcCommitScene(impl_->scene);
+  impl_->embree = std::make_unique<EmbreeScene>(mesh, RTC_BUILD_QUALITY_MEDIUM, false);
 }
 
 ClosestPointQuery::~ClosestPointQuery() = default;
@@ -133,7 +102,7 @@ ClosestPoint ClosestPointQuery::closest(const Eigen::Vector3d& p, double max_dis
   query.time = 0.f;
   RTCPointQueryContext context;
   rtcInitPointQueryContext(&context);
-  rtcPointQuery(impl_->scene, &query, &context, closestCallback, &data);
+  rtcPointQuery(impl_->embree->scene, &query, &context, closestCallback, &data);
   if (data.best.distance > max_distance) data.best = ClosestPoint();
   return data.best;
 }

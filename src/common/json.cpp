@@ -39,15 +39,21 @@ std::string JsonObject::quote(const std::string& s) {
   return out + "\"";
 }
 
-std::string JsonObject::number(double v) {
+std::string JsonObject::number(double v, int significant_digits) {
   if (!std::isfinite(v)) return "null";
-  char buf[32];
-  std::snprintf(buf, sizeof(buf), "%.10g", v);
+  char buf[40];
+  std::snprintf(buf, sizeof(buf), "%.*g", significant_digits, v);
   return buf;
 }
 
 JsonObject& JsonObject::add(const std::string& key, double value) {
   members_.emplace_back(key, number(value));
+  nested_.push_back(false);
+  return *this;
+}
+
+JsonObject& JsonObject::add(const std::string& key, double value, int significant_digits) {
+  members_.emplace_back(key, number(value, significant_digits));
   nested_.push_back(false);
   return *this;
 }

@@ -13,6 +13,9 @@ namespace common {
 class JsonObject {
  public:
   JsonObject& add(const std::string& key, double value);
+  /// A number with more significant digits than the default 10 (stamps in
+  /// seconds since 1970 need 16 for microseconds).
+  JsonObject& add(const std::string& key, double value, int significant_digits);
   JsonObject& add(const std::string& key, int value) {
     return add(key, static_cast<double>(value));
   }
@@ -32,7 +35,7 @@ class JsonObject {
   std::string dump(int indent = 0) const;
 
   static std::string quote(const std::string& s);
-  static std::string number(double v);
+  static std::string number(double v, int significant_digits = 10);
 
  private:
   std::vector<std::pair<std::string, std::string>> members_;  // key, encoded value

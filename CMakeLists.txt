@@ -515,12 +515,14 @@ install(TARGETS hull_modelling_leica
 add_library(hull_modelling_frames
   src/frames/alignment.cpp
   src/frames/camera_model.cpp
+  src/frames/coverage.cpp
+  src/frames/footprints.cpp
   src/frames/marker_detector.cpp
   src/frames/marker_frame.cpp
   src/frames/marker_pose.cpp
 )
 target_include_directories(hull_modelling_frames PUBLIC include)
-target_link_libraries(hull_modelling_frames PUBLIC hull_modelling_common
+target_link_libraries(hull_modelling_frames PUBLIC hull_modelling_common hull_modelling_mesh
   PRIVATE apriltag::apriltag opencv_core opencv_imgproc opencv_calib3d opencv_aruco)
 install(TARGETS hull_modelling_frames
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
@@ -531,6 +533,8 @@ hull_modelling_add_test(test_frames
     test/unit/frames/test_marker_detector.cpp
     test/unit/frames/test_marker_pose.cpp
     test/unit/frames/test_alignment.cpp
+    test/unit/frames/test_coverage.cpp
+    test/unit/frames/test_footprints.cpp
   LIBS hull_modelling_frames hull_modelling_sim opencv_core opencv_imgproc opencv_aruco
     apriltag::apriltag ${APRILTAG_UTILS_LIBRARY})
 hull_modelling_add_benchmark(frames SOURCES bench/bench_frames.cpp

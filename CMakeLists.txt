@@ -539,6 +539,8 @@ hull_modelling_add_test(test_frames
     apriltag::apriltag ${APRILTAG_UTILS_LIBRARY})
 hull_modelling_add_benchmark(frames SOURCES bench/bench_frames.cpp
   LIBS hull_modelling_frames hull_modelling_sim)
+hull_modelling_add_benchmark(footprints SOURCES bench/bench_footprints.cpp
+  LIBS hull_modelling_frames hull_modelling_sim)
 hull_modelling_add_executable(marker_frame
   SOURCES src/nodes/marker_frame_node.cpp
   LIBS hull_modelling_frames hull_modelling_ros)

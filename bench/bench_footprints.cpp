@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <ctime>
 #include <vector>
 
 #include "bench_support.h"
@@ -85,7 +86,11 @@ int main() {
   }
   const double footprint_seconds = footprint_watch.seconds();
 
+  // Process CPU time too: on a machine that others share, the wall time of
+  // two threads is not the work they did.
+  const std::clock_t cpu_start = std::clock();
   const frames::CoverageResult r = map.compute(views);
+  const double cpu = static_cast<double>(std::clock() - cpu_start) / CLOCKS_PER_SEC;
   const double seconds = build + r.seconds;
   std::printf(
       "%zu triangles, %zu images: BVH and grid %.2f s, coverage %.2f s (%zu occlusion rays, "
@@ -96,6 +101,7 @@ int main() {
       1e3 * footprint_seconds);
   bench::info("coverage_build_s", build, "s");
   bench::info("coverage_compute_s", r.seconds, "s");
+  bench::info("coverage_compute_cpu_s", cpu, "s");
   bench::info("coverage_covered_share", r.coveredShare(), "");
   const bool met = bench::report("coverage_1000_images_1M_triangles_s", seconds, "s", 10.0, false);
   bench::info("footprints_1000_images_ms", 1e3 * footprint_seconds, "ms");

@@ -143,7 +143,8 @@ struct CoverageMap::Impl {
   std::vector<uint32_t> order;           ///< triangle indices sorted by cell
   std::vector<Eigen::Vector3f> samples;  ///< samples * triangles, in `order`
   std::vector<Eigen::Vector3f> normals;  ///< unit, per triangle in `order`; zero when degenerate
-  std::vector<double> area;              ///< per triangle (original index)
+  std::vector<float> radius;  ///< per triangle in `order`: of the samples about the centroid
+  std::vector<double> area;   ///< per triangle (original index)
   std::vector<Cell> cells;
   double total_area = 0.0;
 };
@@ -183,6 +184,7 @@ CoverageMap::CoverageMap(const common::TriangleMesh& mesh, const CoverageConfig&
   const int s = config_.samples;
   m.samples.resize(n * s);
   m.normals.resize(n);
+  m.radius.resize(n);
   for (size_t j = 0; j < n; ++j) {
     const uint32_t i = m.order[j];
     const Eigen::Vector3i& t = mesh.triangles[i];
@@ -200,6 +202,12 @@ CoverageMap::CoverageMap(const common::TriangleMesh& mesh, const CoverageConfig&
       m.samples[4 * j + 2] = (a + b + 4 * c) / 6;
       m.samples[4 * j + 3] = centroid[i];
     }
+    float radius = 0;
+    for (int k = 0; k < s; ++k)
+      radius = std::max(radius, (m.samples[j * s + k] - centroid[i]).norm());
+    // A little more, for the rounding of the bounds.
+    m.radius[j] =
+        std::isfinite(radius) ? 1.001f * radius + 1e-6f : std::numeric_limits<float>::infinity();
   }
   for (size_t j = 0; j < n;) {
     const uint64_t key = keys[m.order[j]];
@@ -265,6 +273,13 @@ CoverageResult CoverageMap::compute(const std::vector<CoverageView>& views) cons
       const float fx = static_cast<float>(cam.fx), fy = static_cast<float>(cam.fy);
       const float cx = static_cast<float>(cam.cx), cy = static_cast<float>(cam.cy);
       const float f_min = std::min(fx, fy);
+      const float max_dist = static_cast<float>(config_.max_distance);
+      // The inner rectangle of the image (empty when the distortion bends it too far).
+      const bool has_inner = std::isfinite(region.iumin);
+      const float inner_u0 = has_inner ? static_cast<float>(region.iumin) : 1.f;
+      const float inner_u1 = has_inner ? static_cast<float>(region.iumax) : 0.f;
+      const float inner_v0 = has_inner ? static_cast<float>(region.ivmin) : 1.f;
+      const float inner_v1 = has_inner ? static_cast<float>(region.ivmax) : 0.f;
       // Side planes of the frustum (outer rectangle) and the image plane, as
       // world normals through the camera centre: inside where n . (p - o) >= 0.
       const float a0 = static_cast<float>((region.umin - cam.cx) / cam.fx);
@@ -299,6 +314,36 @@ CoverageResult CoverageMap::compute(const std::vector<CoverageView>& views) cons
           if (config_.two_sided) side = -std::abs(side);
           if (!(side < 0)) continue;  // seen from behind, edge-on or degenerate
           Candidate cand{j, 0, 0, std::numeric_limits<float>::infinity()};
+          // The centroid first: when the whole triangle (its samples lie within
+          // radius[j] of it) is inside every limit, the samples need their
+          // distances only (resolution = 1000 d^2 / (f (-side))).
+          const Eigen::Vector3f dc = m.samples[j * s + s - 1] - o;
+          const float rad = m.radius[j];
+          const float dist_c = dc.norm();
+          const Eigen::Vector3f qc = rt * dc;
+          bool inside =
+              dist_c + rad <= max_dist && -side >= cos_max * (dist_c + rad) && qc.z() > 2 * rad;
+          if (inside) {
+            const float uc = fx * qc.x() / qc.z() + cx, vc = fy * qc.y() / qc.z() + cy;
+            // The samples' pixels lie within this many pixels of the centroid's.
+            const float du = fx * rad * (1 + std::abs(qc.x()) / qc.z()) / (qc.z() - rad);
+            const float dv = fy * rad * (1 + std::abs(qc.y()) / qc.z()) / (qc.z() - rad);
+            inside = uc - du >= inner_u0 && uc + du <= inner_u1 && vc - dv >= inner_v0 &&
+                     vc + dv <= inner_v1;
+          }
+          if (inside) {
+            const float scale = 1000.f / (f_min * -side);
+            for (int k = 0; k < s; ++k) {
+              const float resolution = scale * (m.samples[j * s + k] - o).squaredNorm();
+              cand.seen |= uint8_t(1u << k);
+              if (resolution <= required) cand.resolved |= uint8_t(1u << k);
+              cand.resolution = std::min(cand.resolution, resolution);
+            }
+            candidates.push_back(cand);
+            targets.push_back(m.samples[j * s + s - 1]);
+            continue;
+          }
+          if (dist_c - rad > max_dist) continue;
           for (int k = 0; k < s; ++k) {
             const Eigen::Vector3f& p = m.samples[j * s + k];
             const Eigen::Vector3f d = p - o;
@@ -330,7 +375,7 @@ CoverageResult CoverageMap::compute(const std::vector<CoverageView>& views) cons
       for (size_t i = 0; i < candidates.size(); ++i) {
         if (blocked[i]) continue;
         const Candidate& c = candidates[i];
-        const uint32_t t = m.order[c.j];
+        const uint32_t t = c.j;  // accumulated in cell order (near in memory), mapped back below
         ++a.count[t];
         a.best[t] = std::min(a.best[t], c.resolution);
         a.seen[t] |= c.seen;
@@ -357,14 +402,17 @@ CoverageResult CoverageMap::compute(const std::vector<CoverageView>& views) cons
     total.views += b.views;
     total.skipped += b.skipped;
   }
-  out.count = std::move(total.count);
-  out.best_resolution = std::move(total.best);
+  out.count.resize(n);
+  out.best_resolution.resize(n);
   out.seen_fraction.resize(n);
   out.resolved_fraction.resize(n);
   out.total_area = m.total_area;
-  for (size_t i = 0; i < n; ++i) {
-    out.seen_fraction[i] = static_cast<float>(__builtin_popcount(total.seen[i])) / s;
-    out.resolved_fraction[i] = static_cast<float>(__builtin_popcount(total.resolved[i])) / s;
+  for (size_t j = 0; j < n; ++j) {
+    const uint32_t i = m.order[j];
+    out.count[i] = total.count[j];
+    out.best_resolution[i] = total.best[j];
+    out.seen_fraction[i] = static_cast<float>(__builtin_popcount(total.seen[j])) / s;
+    out.resolved_fraction[i] = static_cast<float>(__builtin_popcount(total.resolved[j])) / s;
     out.covered_area += m.area[i] * out.seen_fraction[i];
     out.resolved_area += m.area[i] * out.resolved_fraction[i];
   }

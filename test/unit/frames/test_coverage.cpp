@@ -10,7 +10,10 @@
 #include "hull_modelling/common/ply_io.h"
 #include "hull_modelling/frames/coverage.h"
 #include "hull_modelling/frames/footprints.h"
+#include "hull_modelling/mesh/ray_query.h"
 #include "hull_modelling/sim/basic_worlds.h"
+#include "hull_modelling/sim/motion.h"
+#include "hull_modelling/sim/survey.h"
 #include "test_support.h"
 
 using namespace hull_modelling;
@@ -248,4 +251,136 @@ TEST(Coverage, PlyAndJsonWritersHoldTheResult) {
   EXPECT_EQ(number("views"), 2.0);
   EXPECT_EQ(number("required_resolution_mm_per_px"), config.required_resolution);
   EXPECT_NEAR(number("max_incidence"), config.max_incidence, 1e-9);
+}
+
+TEST(Coverage, AgreesWithABruteForceCountOnTheSimulatedHull) {
+  // The MAV's views along its mission against the simulated hull, checked
+  // triangle by triangle against every sample tested directly (no grid, no
+  // frustum culling) with one intersection ray per triangle.
+  const sim::SurveyConfig survey;
+  const sim::World world = sim::makeWorld(survey);
+  const common::TriangleMesh& hull = world.structure.mesh;
+  frames::CameraModel camera;
+  camera.width = survey.mav_camera.width;
+  camera.height = survey.mav_camera.height;
+  camera.fx = survey.mav_camera.fx;
+  camera.fy = survey.mav_camera.fy;
+  camera.cx = survey.mav_camera.cx;
+  camera.cy = survey.mav_camera.cy;
+  const sim::WaypointTrajectory mission =
+      sim::mavMission(world, survey.hull, survey.tank, survey.mission, survey.start_time);
+  const Eigen::Isometry3d hull_T_earth = world.earth_T_hull.inverse();
+  std::vector<frames::CoverageView> views;
+  for (int i = 0; i < 40; ++i) {
+    const double t = mission.startTime() + (mission.endTime() - mission.startTime()) * i / 40.0;
+    views.push_back({hull_T_earth * mission.state(t).pose * survey.mav_T_camera, camera});
+  }
+  frames::CoverageConfig config;
+  config.threads = 2;
+  const frames::CoverageMap map(hull, config);
+  const frames::CoverageResult r = map.compute(views);
+
+  const size_t n = hull.triangles.size();
+  std::vector<uint32_t> count(n, 0);
+  std::vector<float> best(n, std::numeric_limits<float>::infinity());
+  const double cos_max = std::cos(config.max_incidence);
+  for (const frames::CoverageView& v : views) {
+    const Eigen::Vector3d o = v.hull_T_camera.translation();
+    const Eigen::Matrix3d rt = v.hull_T_camera.linear().transpose();
+    for (size_t i = 0; i < n; ++i) {
+      const auto& t = hull.triangles[i];
+      const Eigen::Vector3d a = hull.vertices.points[t[0]].cast<double>(),
+                            b = hull.vertices.points[t[1]].cast<double>(),
+                            c = hull.vertices.points[t[2]].cast<double>();
+      const Eigen::Vector3d normal = (b - a).cross(c - a).normalized();
+      const Eigen::Vector3d samples[4] = {(4 * a + b + c) / 6, (a + 4 * b + c) / 6,
+                                          (a + b + 4 * c) / 6, (a + b + c) / 3};
+      bool any = false;
+      float res = std::numeric_limits<float>::infinity();
+      for (const Eigen::Vector3d& p : samples) {
+        const Eigen::Vector3d d = p - o;
+        const double dist = d.norm(), cos_inc = -normal.dot(d) / dist;
+        if (dist > config.max_distance || cos_inc < cos_max) continue;
+        const Eigen::Vector3d q = rt * d;
+        if (q.z() <= 0) continue;
+        const double u = camera.fx * q.x() / q.z() + camera.cx;
+        const double w = camera.fy * q.y() / q.z() + camera.cy;
+        if (u < -0.5 || u > camera.width - 0.5 || w < -0.5 || w > camera.height - 0.5) continue;
+        any = true;
+        res = std::min(res, static_cast<float>(1000 * dist / (camera.fx * cos_inc)));
+      }
+      if (!any) continue;
+      const Eigen::Vector3d d = samples[3] - o;
+      const double margin = 0.005 + 2.5e-4 * config.max_distance;
+      if (map.rayQuery().intersect(o, d.normalized(), 0.0, d.norm() - margin).found()) continue;
+      ++count[i];
+      best[i] = std::min(best[i], res);
+    }
+  }
+  size_t seen = 0, count_differs = 0, resolution_differs = 0;
+  for (size_t i = 0; i < n; ++i) {
+    seen += count[i] > 0;
+    count_differs += count[i] != r.count[i];
+    if (count[i] > 0 && r.count[i] > 0 && std::abs(best[i] - r.best_resolution[i]) > 1e-3 * best[i])
+      ++resolution_differs;
+  }
+  EXPECT_GT(seen, n / 20) << "the views should see a good part of the hull";
+  // Float rounding at the limits may flip a triangle or two; no more.
+  EXPECT_LE(count_differs, n / 2000 + 2) << "of " << seen << " seen";
+  EXPECT_LE(resolution_differs, n / 2000 + 2);
+  EXPECT_EQ(r.views, views.size());
+  RecordProperty("triangles", static_cast<int>(n));
+  RecordProperty("seen", static_cast<int>(seen));
+  RecordProperty("count_differs", static_cast<int>(count_differs));
+}
+
+TEST(Coverage, ADistortedImageCoversItsUndistortedOutline) {
+  // A 30 m x 30 m plane of 0.15 m quads, 10 m below a camera with barrel
+  // distortion: the covered area is the image border's outline, undistorted,
+  // on the plane (larger than the pinhole's 12.8 m x 9.6 m).
+  sim::WorldPart part;
+  const int cells = 200;
+  const float step = 30.0f / cells;
+  for (int i = 0; i < cells; ++i) {
+    for (int j = 0; j < cells; ++j) {
+      const float x = -15 + i * step, y = -15 + j * step;
+      sim::addQuad(part, {x, y, 0}, {x + step, y, 0}, {x + step, y + step, 0}, {x, y + step, 0},
+                   sim::Material::kHull);
+    }
+  }
+  frames::CoverageView view = downView();
+  view.camera.width = 640;
+  view.camera.height = 480;
+  view.camera.fx = view.camera.fy = 500;
+  view.camera.cx = 319.5;
+  view.camera.cy = 239.5;
+  frames::CoverageConfig config;
+  config.max_incidence = 1.5;
+  const double pinhole = 12.8 * 9.6;
+  EXPECT_NEAR(frames::CoverageMap(part.mesh, config).compute({view}).covered_area, pinhole,
+              0.01 * pinhole);
+  view.camera.model = frames::DistortionModel::kPlumbBob;
+  view.camera.d = {-0.25, 0.05, 0, 0, 0};
+  std::vector<Eigen::Vector2d> border;
+  const int per_edge = 200;
+  for (int i = 0; i < per_edge; ++i) border.emplace_back(-0.5 + 640.0 * i / per_edge, -0.5);
+  for (int i = 0; i < per_edge; ++i) border.emplace_back(639.5, -0.5 + 480.0 * i / per_edge);
+  for (int i = 0; i < per_edge; ++i) border.emplace_back(639.5 - 640.0 * i / per_edge, 479.5);
+  for (int i = 0; i < per_edge; ++i) border.emplace_back(-0.5, 479.5 - 480.0 * i / per_edge);
+  const std::vector<Eigen::Vector2d> outline = view.camera.undistort(border);
+  double area = 0;  // shoelace, pixels -> metres at 10 m with f = 500
+  for (size_t i = 0; i < outline.size(); ++i) {
+    const Eigen::Vector2d& a = outline[i];
+    const Eigen::Vector2d& b = outline[(i + 1) % outline.size()];
+    area += 0.5 * (a.x() * b.y() - b.x() * a.y());
+  }
+  area = std::abs(area) * (10.0 / 500.0) * (10.0 / 500.0);
+  ASSERT_GT(area, 1.1 * pinhole);
+  ASSERT_LT(area, 30.0 * 30.0);
+  const frames::CoverageResult r = frames::CoverageMap(part.mesh, config).compute({view});
+  EXPECT_NEAR(r.covered_area, area, 0.01 * area);
+  // The footprint's corners are the outline's corners.
+  const std::array<Eigen::Vector3d, 5> rays = frames::centreAndCornerRays(view.camera);
+  EXPECT_NEAR(rays[1].x() / rays[1].z() * 500 + 319.5, outline[0].x(), 1e-6);
+  EXPECT_NEAR(rays[1].y() / rays[1].z() * 500 + 239.5, outline[0].y(), 1e-6);
 }

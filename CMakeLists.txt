@@ -276,12 +276,14 @@ hull_modelling_add_executable(lidar_odometry
   LIBS hull_modelling_odometry hull_modelling_ros)
 hull_modelling_add_executable(offline_model
   SOURCES src/tools/offline_model.cpp src/tools/offline_sonar.cpp src/tools/offline_auv.cpp
+    src/tools/offline_footprints.cpp
   LIBS hull_modelling_odometry hull_modelling_tsdf hull_modelling_mesh hull_modelling_ros
-    hull_modelling_frames hull_modelling_sonar hull_modelling_fusion CLI11::CLI11)
+    hull_modelling_frames hull_modelling_sonar hull_modelling_fusion CLI11::CLI11
+    opencv_core opencv_imgcodecs opencv_imgproc)
 hull_modelling_add_test(test_offline_model ROS
   SOURCES test/integration/test_offline_model.cpp
   LIBS hull_modelling_sim_ros hull_modelling_tsdf hull_modelling_frames hull_modelling_mesh
-    opencv_core opencv_calib3d)
+    opencv_core opencv_calib3d opencv_imgcodecs)
 if(TARGET test_offline_model)
   target_compile_definitions(test_offline_model PRIVATE
     OFFLINE_MODEL_EXE="$<TARGET_FILE:offline_model>")

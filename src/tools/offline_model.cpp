@@ -4,7 +4,9 @@
 // deskewed sweeps into a TSDF along that trajectory (or along given poses), each
 // sweep first aligned to the TSDF by ICP, and writes the corrected poses to
 // OUT/trajectory.tum, the mesh to OUT/mesh_raw.ply, its refinement (mesh_refine)
-// to OUT/mesh.ply and the map to OUT/map.tsdf.
+// to OUT/mesh.ply and the map to OUT/map.tsdf; then places the camera images on
+// that mesh along that trajectory (OUT/footprints.json, OUT/footprints.csv,
+// OUT/images/, OUT/coverage.ply, OUT/coverage.json: offline_footprints.cpp).
 
 #include <algorithm>
 #include <cstdio>
@@ -39,6 +41,7 @@
 #include "hull_modelling/tsdf/io.h"
 #include "hull_modelling/tsdf/mesher.h"
 #include "offline_auv.h"
+#include "offline_footprints.h"
 #include "offline_sonar.h"
 #include "refine_options.h"
 
@@ -75,6 +78,7 @@ struct Options {
   bool refine = true;  ///< refine the mesh into OUT/mesh.ply
   hm::tools::RefineOptions refine_options;
   hm::mesh::RefineConfig refine_config;  ///< from refine_options, after parsing
+  hm::tools::FootprintOfflineOptions footprints;
 };
 
 void addIcpOptions(CLI::App& app, Options& options) {
@@ -388,6 +392,33 @@ hm::common::Trajectory buildModel(rosbag::Bag& bag, const Options& options,
   return fused_poses;
 }
 
+/// The camera images on the model just written (OUT/mesh.ply, else
+/// OUT/mesh_raw.ply), along `trajectory` (base_link poses in `frame`).
+void placeImages(rosbag::Bag& bag, const Options& options, const hm::common::Trajectory& trajectory,
+                 const std::string& frame) {
+  if (!options.footprints.enabled) return;
+  const std::string refined = options.out + "/mesh.ply", raw = options.out + "/mesh_raw.ply";
+  const std::string path =
+      options.refine && std::filesystem::is_regular_file(refined) ? refined : raw;
+  if (!std::filesystem::is_regular_file(path)) {
+    std::printf("footprints: no mesh: skipped\n");
+    return;
+  }
+  const hm::common::TriangleMesh mesh = hm::common::readPly(path);
+  hm::tools::FootprintInputs in;
+  in.out = options.out;
+  in.frame = frame;
+  in.image_topic = options.image_topic;
+  in.camera_info_topic = options.camera_info_topic;
+  in.trajectory = &trajectory;
+  in.mesh = &mesh;
+  in.extrinsic = [&](const std::string& camera_frame) {
+    return staticExtrinsic(bag, options.base_frame, camera_frame);
+  };
+  in.quiet = options.quiet;
+  hm::tools::runFootprints(bag, options.footprints, in);
+}
+
 int run(Options& options) {
   if (!std::filesystem::is_regular_file(options.bag)) {
     throw std::runtime_error("no bag file " + options.bag);
@@ -396,6 +427,9 @@ int run(Options& options) {
   if (options.image_topic.empty()) options.image_topic = "/" + options.robot + "/camera/image_raw";
   if (options.camera_info_topic.empty()) {
     options.camera_info_topic = "/" + options.robot + "/camera/camera_info";
+  }
+  if (options.footprints.defect_topic.empty()) {
+    options.footprints.defect_topic = "/" + options.robot + "/defect_reports";
   }
   std::filesystem::create_directories(options.out);
   rosbag::Bag bag(options.bag, rosbag::bagmode::Read);
@@ -420,6 +454,7 @@ int run(Options& options) {
     hm::common::writeTum(tum, fused);
     std::printf("%zu poses of %s%s in %s\n", fused.size(), options.base_frame.c_str(),
                 icp ? " (corrected by ICP)" : "", tum.c_str());
+    placeImages(bag, options, fused, "poses");
     return 0;
   }
   hm::common::Stopwatch watch;
@@ -521,6 +556,7 @@ int run(Options& options) {
       hm::common::writeTum(tum, fused);
       final_poses = fused.size();
     }
+    placeImages(bag, options, icp ? fused : trajectory, frame);
   }
 
   const double median = hm::common::percentile(times, 0.5),
@@ -636,10 +672,14 @@ int main(int argc, char** argv) {
                "refine the mesh into OUT/mesh.ply (the options below are those of refine_mesh)");
   options.refine_options.color_mode = "height";
   hm::tools::addRefineOptions(app, &options.refine_options);
+  hm::tools::addFootprintOptions(app, &options.footprints);
   try {
     app.parse(argc, argv);
     options.icp_given = app.get_option("--icp")->count() > 0;
     options.refine_config = options.refine_options.finish();
+    std::string problem = options.footprints.footprints.check();
+    if (problem.empty()) problem = options.footprints.coverage.check();
+    if (!problem.empty()) throw std::invalid_argument("footprints: " + problem);
   } catch (const CLI::CallForHelp& e) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {

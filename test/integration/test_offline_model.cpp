@@ -15,12 +15,16 @@
 #include <sensor_msgs/Image.h>
 #include <sensor_msgs/PointCloud2.h>
 #include <tf2_msgs/TFMessage.h>
+#include <opencv2/imgcodecs.hpp>
 
+#include "hull_modelling/DefectReport.h"
 #include "hull_modelling/common/ply_io.h"
 #include "hull_modelling/common/trajectory.h"
 #include "hull_modelling/common/trajectory_eval.h"
+#include "hull_modelling/frames/footprints.h"
 #include "hull_modelling/mesh/closest_point.h"
 #include "hull_modelling/ros/survey_writer.h"
+#include "hull_modelling/sim/ray_caster.h"
 #include "hull_modelling/sim/world.h"
 #include "hull_modelling/tsdf/io.h"
 #include "test_support.h"
@@ -378,6 +382,113 @@ TEST(OfflineModelTsdf, FusesAlongGivenPosesIntoAMapWhoseSurfaceIsTheQuay) {
   corrected_error /= n;
   EXPECT_GT(drift_error, 0.08);
   EXPECT_LT(corrected_error, 0.5 * drift_error) << with_icp.output;
+}
+
+// The camera's images placed on the model along the given poses: one in 10,
+// and an image a DefectReport (recorded after it) names; the footprints'
+// distances against the true world, the saved images and the coverage files.
+TEST(OfflineModelFootprints, PlacesTheImagesOnTheModelAndWritesTheCoverage) {
+  TempDir dir;
+  sim::SurveyConfig c;
+  c.world = "hull";
+  c.scenario = "mav";
+  // From 33 s into the mission: the MAV arrives at its look at the reference
+  // marker, 5 m from the hull, and holds there.
+  c.skip = 33.0;
+  c.duration = 8.0;
+  c.lidar.rows = 32;
+  c.lidar.columns = 512;
+  c.mav_camera_rate = 5.0;
+  c.motion = sim::VesselMotionConfig();
+  c.motion.stopWaves();
+  c.motion.tide_amplitude = 0.0;
+  const std::string bag = writeSurvey(c, dir);
+  std::vector<ros::Time> stamps;
+  {
+    rosbag::Bag b(bag, rosbag::bagmode::Read);
+    for (const auto& m : rosbag::View(b, rosbag::TopicQuery("/mav/camera/image_raw"))) {
+      stamps.push_back(m.instantiate<sensor_msgs::Image>()->header.stamp);
+    }
+  }
+  ASSERT_GE(stamps.size(), 25u);
+  const size_t named = 13;  // not one of every 10
+  {
+    rosbag::Bag b(bag, rosbag::bagmode::Append);
+    hull_modelling::DefectReport r;
+    r.header.stamp = stamps[named];
+    r.header.frame_id = "mav/camera_optical";
+    r.score = 0.8f;
+    r.label = "corrosion";
+    b.write("/mav/defect_reports", stamps[named] + ros::Duration(0.5), r);
+    r.header.stamp = stamps[10];
+    r.score = 0.6f;
+    r.label = "crack";
+    b.write("/mav/defect_reports", stamps[10] + ros::Duration(0.1), r);
+  }
+  TempDir out;
+  const ToolRun r =
+      run("--bag " + bag + " --out " + out.path() + " --poses " + dir.file("ground_truth/mav.tum") +
+          " --voxel-size 0.1 --height-threshold -100 --quiet");
+  ASSERT_EQ(r.status, 0) << r.output;
+  ASSERT_NE(r.output.find("coverage: "), std::string::npos) << r.output;
+  const std::vector<frames::Footprint> footprints =
+      frames::readFootprintsCsv(out.file("footprints.csv"));
+  ASSERT_GE(footprints.size(), 2u) << r.output;
+  EXPECT_LE(footprints.size(), (stamps.size() + 9) / 10 + 1);
+  // The true distance along each centre ray (the world held still, poses in hull).
+  const sim::World world = sim::makeWorld(c);
+  sim::RayCaster caster(world);
+  caster.setState(world.earth_T_hull, world.water_level);
+  bool found_named = false, found_tenth = false;
+  for (const frames::Footprint& f : footprints) {
+    EXPECT_EQ(f.source, frames::HitSource::kMesh);
+    const Eigen::Vector3d o = world.earth_T_hull * f.camera_position;
+    const Eigen::Vector3d d =
+        world.earth_T_hull.linear() * (f.camera_orientation * Eigen::Vector3d::UnitZ());
+    const sim::RayHit truth = caster.cast(o, d, 0.05, 100.0, sim::WaterMode::kStop);
+    ASSERT_TRUE(truth.hit);
+    EXPECT_NEAR(f.distance, truth.distance, 0.10) << f.stamp;
+    // Its image, saved as a PNG of the camera's size.
+    const cv::Mat png = cv::imread(out.file(f.image_file), cv::IMREAD_UNCHANGED);
+    EXPECT_EQ(png.cols, c.mav_camera.width) << f.image_file;
+    EXPECT_EQ(png.rows, c.mav_camera.height) << f.image_file;
+    if (std::abs(f.stamp - stamps[named].toSec()) < 1e-6) {
+      found_named = true;
+      EXPECT_TRUE(f.defect);
+      EXPECT_TRUE(f.selected_by_report);
+      EXPECT_EQ(f.label, "corrosion");
+    } else if (std::abs(f.stamp - stamps[10].toSec()) < 1e-6) {
+      found_tenth = true;
+      EXPECT_TRUE(f.defect);
+      EXPECT_FALSE(f.selected_by_report);
+      EXPECT_EQ(f.label, "crack");
+    } else {
+      EXPECT_FALSE(f.defect);
+    }
+  }
+  EXPECT_TRUE(found_named) << r.output;
+  EXPECT_TRUE(found_tenth) << r.output;
+  size_t pngs = 0;
+  for (const auto& e : std::filesystem::directory_iterator(out.file("images"))) {
+    pngs += e.path().extension() == ".png";
+  }
+  EXPECT_EQ(pngs, footprints.size());
+  const std::string json = test::readText(out.file("footprints.json"));
+  EXPECT_NE(json.find("\"footprints\": " + std::to_string(footprints.size())), std::string::npos);
+  // The coverage: one coloured triangle per model triangle, and some of it seen.
+  const common::TriangleMesh model = common::readPly(out.file("mesh.ply"));
+  const common::TriangleMesh coverage = common::readPly(out.file("coverage.ply"));
+  EXPECT_EQ(coverage.triangles.size(), model.triangles.size());
+  ASSERT_NE(coverage.vertices.scalar("coverage_count"), nullptr);
+  const std::string cj = test::readText(out.file("coverage.json"));
+  const size_t at = cj.find("\"covered_share\": ");
+  ASSERT_NE(at, std::string::npos);
+  const double share = std::strtod(cj.c_str() + at + 17, nullptr);
+  EXPECT_GT(share, 0.0);
+  EXPECT_LT(share, 1.0);
+  char printed[32];
+  std::snprintf(printed, sizeof(printed), "coverage: %.1f %%", 100 * share);
+  EXPECT_NE(r.output.find(printed), std::string::npos) << r.output;
 }
 
 // On the second pass, 3 m deep, where the shell leans out 47 degrees over the

@@ -437,12 +437,14 @@ struct MonoOdometry::Impl {
 
   // The pose that minimises the robust (Huber) reprojection error of the
   // matches, by Gauss-Newton from `c_T_w`, in rounds that leave out the matches
-  // reprojecting beyond the threshold; `inlier` says which are within it.
+  // reprojecting beyond the threshold; `inlier` says which are within it. The
+  // first round takes the matches `inlier` holds on entry when it is of their
+  // size (RANSAC's inliers), else all.
   Eigen::Isometry3d refinePose(const std::vector<Eigen::Vector3d>& x,
                                const std::vector<Eigen::Vector2d>& u, Eigen::Isometry3d c_T_w,
                                std::vector<char>* inlier) const {
     const double th = config.reprojection_px;
-    inlier->assign(x.size(), 1);
+    if (inlier->size() != x.size()) inlier->assign(x.size(), 1);
     for (int round = 0; round < 4; ++round) {
       for (int iteration = 0; iteration < 10; ++iteration) {
         Eigen::Matrix<double, 6, 6> h = Eigen::Matrix<double, 6, 6>::Zero();
@@ -523,6 +525,8 @@ struct MonoOdometry::Impl {
           static_cast<int>(ransac.size()) < config.min_tracked) {
         return false;
       }
+      inlier.assign(x.size(), 0);
+      for (int i : ransac) inlier[static_cast<size_t>(i)] = 1;
       cv::Rodrigues(rvec, rm);
       Eigen::Isometry3d start = Eigen::Isometry3d::Identity();
       for (int i = 0; i < 3; ++i) {

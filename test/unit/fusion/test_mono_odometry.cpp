@@ -122,6 +122,31 @@ TEST(MonoOdometry, LosesTheMapOnBlankImagesAndStartsANewOne) {
   EXPECT_TRUE(again);
 }
 
+// A gap in the images (0.8 s between two, dropped frames) leaves the motion model's
+// prediction too far off for the search around it: the pose is found again in
+// the same map from the descriptors alone (PnP with RANSAC), not by a new map.
+TEST(MonoOdometry, FindsItsMapAgainAfterAGapInTheImages) {
+  const hm::sim::AuvRecording& rec = recording();
+  MonoOdometry vo(rec.cameraModel());
+  size_t k = 0;
+  MonoFrame f;
+  for (; k < 30; ++k) {
+    f = vo.track(hm::sim::AuvRecording::gray(rec.images[k].second), rec.images[k].first);
+  }
+  ASSERT_TRUE(f.has_pose);
+  ASSERT_EQ(f.map_id, 1u);
+  const Eigen::Vector3d before = rec.hullTCamera(rec.images[k - 1].first)->translation();
+  k += 3;  // 0.6 s of images lost
+  ASSERT_GT((rec.hullTCamera(rec.images[k].first)->translation() - before).norm(), 0.1);
+  size_t tracked = 0;
+  for (const size_t end = k + 10; k < end; ++k) {
+    f = vo.track(hm::sim::AuvRecording::gray(rec.images[k].second), rec.images[k].first);
+    EXPECT_EQ(f.map_id, 1u) << rec.images[k].first;
+    tracked += f.has_pose;
+  }
+  EXPECT_EQ(tracked, 10u);
+}
+
 TEST(MonoOdometry, RefusesImagesOfAnotherSizeAndBadConfigs) {
   const hm::sim::AuvRecording& rec = recording();
   MonoOdometry vo(rec.cameraModel());

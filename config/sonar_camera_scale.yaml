@@ -16,6 +16,8 @@ max_extrapolation: 0.3   # s a ping may lie past the last frame (or before the f
 
 # --- the scale estimate (maximum likelihood over a sliding window)
 window_seconds: 5.0      # s of ratios in the window
+half_life: 1.0           # s over which a ratio's weight halves, so the estimate follows the odometry's
+                         # drift (0: the window's ratios weigh alike)
 max_ratios: 5000         # ratios kept, at most
 confidence: 0.95         # two-sided confidence of the interval outside which ratios are rejected
 min_matches: 3           # a ping with fewer matches leaves the estimate as it was (stale)

@@ -24,6 +24,7 @@ void ScaleEstimatorConfig::validate() const {
     throw std::invalid_argument("scale estimator: " + what);
   };
   if (!(window_seconds > 0)) fail("window_seconds must be positive");
+  if (!(half_life >= 0)) fail("half_life must be 0 (off) or positive");
   if (max_ratios < 1) fail("max_ratios must be at least 1");
   if (!(confidence > 0 && confidence < 1)) fail("confidence must be in (0, 1)");
   if (min_matches < 1) fail("min_matches must be at least 1");
@@ -112,12 +113,18 @@ const ScaleEstimate& ScaleEstimator::update(double stamp, const std::vector<doub
 }
 
 void ScaleEstimator::fit(double stamp) {
-  std::vector<double> all;
+  std::vector<double> all, weight;
   all.reserve(window_.size());
-  for (const Ratio& r : window_) all.push_back(r.value);
+  weight.reserve(window_.size());
+  for (const Ratio& r : window_) {
+    all.push_back(r.value);
+    // The visual scale drifts: older ratios count less.
+    weight.push_back(config_.half_life > 0 ? std::exp2(-(stamp - r.stamp) / config_.half_life)
+                                           : 1.0);
+  }
   if (all.size() < config_.min_inliers) return;
-  // Start from the median and the MAD, then refit the Gaussian on the ratios
-  // within the interval until the inliers no longer change.
+  // Start from the median and the MAD, then refit the weighted Gaussian on the
+  // ratios within the interval until the inliers no longer change.
   double mean = median(all);
   std::vector<double> dev(all.size());
   for (size_t i = 0; i < all.size(); ++i) dev[i] = std::abs(all[i] - mean);
@@ -125,19 +132,20 @@ void ScaleEstimator::fit(double stamp) {
   size_t inliers = 0;
   for (int iteration = 0; iteration < 50; ++iteration) {
     const double lo = mean - z_ * sigma, hi = mean + z_ * sigma;
-    double sum = 0.0, sum2 = 0.0;
+    double sum = 0.0, sum_w = 0.0, sum2 = 0.0;
     size_t n = 0;
-    for (double v : all) {
-      if (v < lo || v > hi) continue;
-      sum += v;
+    for (size_t i = 0; i < all.size(); ++i) {
+      if (all[i] < lo || all[i] > hi) continue;
+      sum += weight[i] * all[i];
+      sum_w += weight[i];
       ++n;
     }
     if (n < config_.min_inliers) return;  // no estimate from this window
-    const double m = sum / n;
-    for (double v : all) {
-      if (v >= lo && v <= hi) sum2 += (v - m) * (v - m);
+    const double m = sum / sum_w;
+    for (size_t i = 0; i < all.size(); ++i) {
+      if (all[i] >= lo && all[i] <= hi) sum2 += weight[i] * (all[i] - m) * (all[i] - m);
     }
-    const double s = std::sqrt(sum2 / n);  // the maximum-likelihood deviation
+    const double s = std::sqrt(sum2 / sum_w);  // the maximum-likelihood deviation
     const bool settled = n == inliers && std::abs(m - mean) <= 1e-12 * std::abs(m);
     mean = m;
     sigma = s;

@@ -1,9 +1,10 @@
 #pragma once
 
 // The metric scale of monocular visual odometry from acoustic / visual distance
-// ratios: a maximum-likelihood Gaussian fit over a sliding window of ratios, in
-// which ratios outside the confidence interval are rejected and the fit redone
-// until no more are. A batch of too few ratios keeps the last estimate, marked
+// ratios: a maximum-likelihood Gaussian fit over a sliding window of ratios
+// (older ratios weighted down, as for a scale that drifts), in which ratios
+// outside the confidence interval are rejected and the fit redone until no
+// more are. A batch of too few ratios keeps the last estimate, marked
 // stale; a run of batches that disagree with the estimate (the visual odometry
 // changed its scale) or a new map id restarts the window.
 
@@ -17,7 +18,10 @@ namespace fusion {
 
 struct ScaleEstimatorConfig {
   double window_seconds = 5.0;  ///< ratios older than this are dropped
-  size_t max_ratios = 5000;     ///< and the oldest beyond this many
+  /// s: a ratio's weight halves with this age, so that the estimate follows the
+  /// visual scale's drift; 0 weighs the window's ratios alike.
+  double half_life = 1.0;
+  size_t max_ratios = 5000;  ///< and the oldest beyond this many
   /// Two-sided confidence of the interval outside which ratios are rejected.
   double confidence = 0.95;
   /// A batch with fewer ratios than this leaves the estimate as it was (stale).

@@ -21,6 +21,7 @@ inline std::vector<CoreParameter> scaleParameters(fusion::SonarCameraScaleConfig
   fusion::ScaleEstimatorConfig& e = c->estimator;
   return {
       {"window_seconds", &e.window_seconds, "s of ratios in the sliding window"},
+      {"half_life", &e.half_life, "s over which a ratio's weight halves (0: all alike)"},
       {"max_ratios", &e.max_ratios, "ratios kept in the window, at most"},
       {"confidence", &e.confidence, "two-sided confidence of the outlier interval"},
       {"min_matches", &e.min_matches, "matches a ping needs to update the estimate"},

@@ -111,3 +111,47 @@ TEST(ScaleEstimator, NewMapsTimeJumpsAndTheWindow) {
   c.confidence = 1.5;
   EXPECT_THROW(ScaleEstimator{c}, std::invalid_argument);
 }
+
+// With a half-life of 1 s, five ratios of 1.0 a second old weigh 0.5 each and
+// five of 2.0 now weigh 1: from the median 1.5 and the MAD 0.5 the interval
+// keeps all ten; the weighted mean is (2.5 + 10) / 7.5 = 5 / 3 and the
+// weighted deviation sqrt((2.5 (2/3)^2 + 5 (1/3)^2) / 7.5) = sqrt(2) / 3. Weighed
+// alike (half_life 0) they give 1.5 and 0.5.
+TEST(ScaleEstimator, OlderRatiosWeighLessByTheHandComputedHalfLife) {
+  ScaleEstimatorConfig c;
+  c.jump_fraction = 100.0;  // the second batch is no jump here
+  c.half_life = 1.0;
+  ScaleEstimator weighted(c);
+  c.half_life = 0.0;
+  ScaleEstimator alike(c);
+  for (ScaleEstimator* e : {&weighted, &alike}) {
+    e->update(10.0, {1.0, 1.0, 1.0, 1.0, 1.0});
+    e->update(11.0, {2.0, 2.0, 2.0, 2.0, 2.0});
+  }
+  EXPECT_NEAR(weighted.estimate().scale, 5.0 / 3.0, 1e-12);
+  EXPECT_NEAR(weighted.estimate().stddev, std::sqrt(2.0) / 3.0, 1e-12);
+  EXPECT_EQ(weighted.estimate().used, 10u);
+  EXPECT_NEAR(alike.estimate().scale, 1.5, 1e-12);
+  EXPECT_NEAR(alike.estimate().stddev, 0.5, 1e-12);
+  c.half_life = -1.0;
+  EXPECT_THROW(ScaleEstimator{c}, std::invalid_argument);
+}
+
+// The visual scale drifts by 4 % in a step too small to count as a jump (10 %):
+// with the default half-life the estimate is within 1 % of the new scale 2 s
+// later; weighing the 5 s window alike it is still more than 1 % off.
+TEST(ScaleEstimator, FollowsASmallStepOfTheVisualScale) {
+  ScaleEstimatorConfig c;
+  ScaleEstimator weighted(c);
+  c.half_life = 0.0;
+  ScaleEstimator alike(c);
+  for (ScaleEstimator* e : {&weighted, &alike}) {
+    for (int k = 0; k < 120; ++k) {
+      const double v = k < 100 ? 2.0 : 2.08;
+      e->update(0.1 * k, {v * 0.99, v, v * 1.01, v * 0.995, v * 1.005});
+    }
+  }
+  EXPECT_EQ(weighted.estimate().resets, 0u);
+  EXPECT_NEAR(weighted.estimate().scale, 2.08, 0.01 * 2.08);
+  EXPECT_GT(std::abs(alike.estimate().scale - 2.08), 0.01 * 2.08);
+}

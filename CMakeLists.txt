@@ -166,6 +166,7 @@ endif()
 
 # --- module: ros (conversions between core types and messages)
 add_library(hull_modelling_ros
+  src/ros/footprint_conversions.cpp
   src/ros/image_conversions.cpp
   src/ros/mesh_conversions.cpp
   src/ros/point_cloud_conversions.cpp
@@ -173,17 +174,19 @@ add_library(hull_modelling_ros
 )
 target_include_directories(hull_modelling_ros PUBLIC include)
 target_link_libraries(hull_modelling_ros PUBLIC hull_modelling_common hull_modelling_tsdf
-  hull_modelling_frames hull_modelling_sonar PRIVATE hull_modelling_mesh)
+  hull_modelling_frames hull_modelling_sonar PRIVATE hull_modelling_mesh opencv_core
+  opencv_imgcodecs opencv_imgproc)
 hull_modelling_use_ros(hull_modelling_ros PUBLIC)
 
 hull_modelling_add_test(test_ros_conversions ROS
   SOURCES
     test/unit/ros/test_feature_conversions.cpp
+    test/unit/ros/test_footprint_conversions.cpp
     test/unit/ros/test_image_conversions.cpp
     test/unit/ros/test_mesh_conversions.cpp
     test/unit/ros/test_point_cloud_conversions.cpp
     test/unit/ros/test_sonar_conversions.cpp
-  LIBS hull_modelling_ros)
+  LIBS hull_modelling_ros opencv_core opencv_imgcodecs)
 
 install(TARGETS hull_modelling_common hull_modelling_ros
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
@@ -278,8 +281,7 @@ hull_modelling_add_executable(offline_model
   SOURCES src/tools/offline_model.cpp src/tools/offline_sonar.cpp src/tools/offline_auv.cpp
     src/tools/offline_footprints.cpp
   LIBS hull_modelling_odometry hull_modelling_tsdf hull_modelling_mesh hull_modelling_ros
-    hull_modelling_frames hull_modelling_sonar hull_modelling_fusion CLI11::CLI11
-    opencv_core opencv_imgcodecs opencv_imgproc)
+    hull_modelling_frames hull_modelling_sonar hull_modelling_fusion CLI11::CLI11)
 hull_modelling_add_test(test_offline_model ROS
   SOURCES test/integration/test_offline_model.cpp
   LIBS hull_modelling_sim_ros hull_modelling_tsdf hull_modelling_frames hull_modelling_mesh

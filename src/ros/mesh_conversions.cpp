@@ -95,6 +95,29 @@ shape_msgs::Mesh toShapeMsg(const common::TriangleMesh& mesh) {
   return shapeMsg(mesh.vertices.points, mesh.triangles);
 }
 
+common::TriangleMesh fromShapeMsg(const shape_msgs::Mesh& msg) {
+  common::TriangleMesh mesh;
+  mesh.vertices.points.reserve(msg.vertices.size());
+  for (const geometry_msgs::Point& p : msg.vertices) {
+    const Eigen::Vector3f v(static_cast<float>(p.x), static_cast<float>(p.y),
+                            static_cast<float>(p.z));
+    if (!v.allFinite()) {
+      throw common::FormatError("mesh vertex " + std::to_string(mesh.vertices.points.size()) +
+                                " is not finite");
+    }
+    mesh.vertices.points.push_back(v);
+  }
+  mesh.vertices.width = static_cast<uint32_t>(mesh.vertices.points.size());
+  mesh.triangles.reserve(msg.triangles.size());
+  for (const shape_msgs::MeshTriangle& t : msg.triangles) {
+    mesh.triangles.emplace_back(static_cast<int>(t.vertex_indices[0]),
+                                static_cast<int>(t.vertex_indices[1]),
+                                static_cast<int>(t.vertex_indices[2]));
+  }
+  checkMesh(mesh.vertices.points.size(), mesh.triangles, 0);
+  return mesh;
+}
+
 std_msgs::ColorRGBA colourRgba(float r, float g, float b, float a) {
   std_msgs::ColorRGBA c;
   c.r = r;

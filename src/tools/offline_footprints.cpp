@@ -11,8 +11,6 @@
 #include <rosbag/view.h>
 #include <sensor_msgs/CameraInfo.h>
 #include <sensor_msgs/Image.h>
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
 
 #include "hull_modelling/DefectReport.h"
 #include "hull_modelling/common/progress.h"
@@ -37,68 +35,6 @@ void addFootprintOptions(CLI::App& app, FootprintOfflineOptions* o) {
                p.field);
   }
 }
-
-namespace {
-
-/// The image as a PNG-ready matrix (BGR, grey, or 16-bit grey); throws
-/// std::invalid_argument for another encoding or a short buffer.
-cv::Mat toMat(const sensor_msgs::Image& msg) {
-  int type = 0, convert = -1;
-  const std::string& e = msg.encoding;
-  if (e == "mono8" || e == "8UC1") {
-    type = CV_8UC1;
-  } else if (e == "mono16" || e == "16UC1") {
-    type = CV_16UC1;
-  } else if (e == "bgr8") {
-    type = CV_8UC3;
-  } else if (e == "rgb8") {
-    type = CV_8UC3;
-    convert = cv::COLOR_RGB2BGR;
-  } else if (e == "bgra8") {
-    type = CV_8UC4;
-    convert = cv::COLOR_BGRA2BGR;
-  } else if (e == "rgba8") {
-    type = CV_8UC4;
-    convert = cv::COLOR_RGBA2BGR;
-  } else {
-    throw std::invalid_argument("unsupported image encoding '" + e + "'");
-  }
-  const size_t row = static_cast<size_t>(msg.width) * CV_ELEM_SIZE(type);
-  if (msg.width == 0 || msg.height == 0 || msg.step < row ||
-      msg.data.size() < static_cast<size_t>(msg.height) * msg.step) {
-    throw std::invalid_argument("image buffer shorter than its size says");
-  }
-  const cv::Mat view(static_cast<int>(msg.height), static_cast<int>(msg.width), type,
-                     const_cast<uint8_t*>(msg.data.data()), msg.step);
-  cv::Mat out;
-  if (convert >= 0) {
-    cv::cvtColor(view, out, convert);
-  } else {
-    out = view.clone();
-  }
-  if (type == CV_16UC1 && msg.is_bigendian) {
-    for (int v = 0; v < out.rows; ++v) {
-      uint16_t* p = out.ptr<uint16_t>(v);
-      for (int u = 0; u < out.cols; ++u) p[u] = static_cast<uint16_t>((p[u] >> 8) | (p[u] << 8));
-    }
-  }
-  return out;
-}
-
-std::string imageName(const ros::Time& stamp) {
-  char buf[64];
-  std::snprintf(buf, sizeof(buf), "images/%u.%09u.png", stamp.sec, stamp.nsec);
-  return buf;
-}
-
-/// Writes a PNG through a temporary name, so that a crash leaves no half file.
-void writePng(const std::string& path, const cv::Mat& image) {
-  const std::string tmp = path + ".tmp.png";
-  if (!cv::imwrite(tmp, image)) throw std::runtime_error("cannot write " + tmp);
-  std::filesystem::rename(tmp, path);
-}
-
-}  // namespace
 
 bool runFootprints(rosbag::Bag& bag, const FootprintOfflineOptions& options,
                    const FootprintInputs& in) {
@@ -125,7 +61,7 @@ bool runFootprints(rosbag::Bag& bag, const FootprintOfflineOptions& options,
   std::deque<std::pair<double, sensor_msgs::Image::ConstPtr>> recent;
   auto save = [&](const frames::Footprint& f, const sensor_msgs::Image& msg) {
     try {
-      writePng(in.out + "/" + f.image_file, toMat(msg));
+      conversions::writePng(in.out + "/" + f.image_file, conversions::pngFromMsg(msg));
       ++saved;
     } catch (const std::invalid_argument& e) {
       if (++unreadable <= 3)
@@ -194,7 +130,7 @@ bool runFootprints(rosbag::Bag& bag, const FootprintOfflineOptions& options,
     image.stamp = stamp;
     image.hull_T_camera = pose->transform() * *base_T_camera;
     image.camera = *camera;
-    image.image_file = imageName(msg->header.stamp);
+    image.image_file = conversions::footprintImageName(msg->header.stamp);
     const frames::FootprintPipeline::Outcome o = pipeline.addImage(image);
     if (o.kept) save(*o.footprint, *msg);
   }

@@ -28,6 +28,11 @@ void toMarker(const common::TriangleMesh& mesh, const std_msgs::ColorRGBA& colou
 shape_msgs::Mesh toShapeMsg(const tsdf::BlockMesh& mesh);
 shape_msgs::Mesh toShapeMsg(const common::TriangleMesh& mesh);
 
+/// The mesh of a shape_msgs/Mesh (in the frame it was published for: the
+/// tsdf_mapper's ~mesh is in its world_frame). Throws common::FormatError for a
+/// triangle that refers to a missing vertex or a non-finite vertex.
+common::TriangleMesh fromShapeMsg(const shape_msgs::Mesh& msg);
+
 /// A colour from components in [0, 1].
 std_msgs::ColorRGBA colourRgba(float r, float g, float b, float a = 1.0f);
 

@@ -1,4 +1,8 @@
+#include <stdexcept>
+#include <vector>
+
 #include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
 
 #include "hull_modelling/ros/image_conversions.h"
 
@@ -31,4 +35,30 @@ TEST(ImageConversions, CameraInfoAndImageMessages) {
   EXPECT_EQ(gray.data[1], 255);
   image.data.pop_back();
   EXPECT_THROW(conversions::grayFromMsg(image), std::invalid_argument);
+}
+
+// An rgb8 image as PNG: decoded back, BGR with the same pixels; unknown
+// encodings and short buffers are refused.
+TEST(ImageConversions, ImagesBecomePngWithTheirPixels) {
+  sensor_msgs::Image msg;
+  msg.width = 3;
+  msg.height = 2;
+  msg.encoding = "rgb8";
+  msg.step = 9;
+  for (uint8_t i = 0; i < 18; ++i) msg.data.push_back(static_cast<uint8_t>(10 * i));
+  const std::vector<uint8_t> png = conversions::pngFromMsg(msg);
+  const cv::Mat back = cv::imdecode(png, cv::IMREAD_UNCHANGED);
+  ASSERT_EQ(back.type(), CV_8UC3);
+  ASSERT_EQ(back.cols, 3);
+  ASSERT_EQ(back.rows, 2);
+  EXPECT_EQ(back.at<cv::Vec3b>(1, 2)[0], msg.data[17]);  // blue last in rgb8, first in BGR
+  EXPECT_EQ(back.at<cv::Vec3b>(1, 2)[2], msg.data[15]);
+  sensor_msgs::Image bad = msg;
+  bad.encoding = "yuv422";
+  EXPECT_THROW(conversions::pngFromMsg(bad), std::invalid_argument);
+  bad = msg;
+  bad.data.pop_back();
+  EXPECT_THROW(conversions::pngFromMsg(bad), std::invalid_argument);
+  ros::Time stamp(1000, 5);
+  EXPECT_EQ(conversions::footprintImageName(stamp), "images/1000.000000005.png");
 }

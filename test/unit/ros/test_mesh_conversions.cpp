@@ -1,3 +1,5 @@
+#include <cmath>
+
 #include <gtest/gtest.h>
 
 #include "hull_modelling/common/error.h"
@@ -152,4 +154,22 @@ TEST(MeshConversions, MeshOfAPlaneInTheTsdfLiesOnThePlane) {
   ASSERT_EQ(m.points.size(), 3 * mesh.triangles.size());
   for (const geometry_msgs::Point& p : m.points) EXPECT_NEAR(p.z, 0.37, 1e-5);
   EXPECT_TRUE(m.colors.empty());
+}
+
+TEST(MeshConversions, ShapeMeshBecomesATriangleMeshAndBadOnesAreRefused) {
+  TriangleMesh mesh;
+  mesh.vertices.points = {{0, 0, 2}, {1, 0, 2}, {1, 1, 2}, {0, 1, 2}};
+  mesh.vertices.width = 4;
+  mesh.triangles = {{0, 1, 2}, {0, 2, 3}};
+  const TriangleMesh back = fromShapeMsg(toShapeMsg(mesh));
+  ASSERT_EQ(back.vertices.points.size(), 4u);
+  ASSERT_EQ(back.triangles.size(), 2u);
+  EXPECT_EQ(back.triangles[1], Eigen::Vector3i(0, 2, 3));
+  EXPECT_TRUE(back.vertices.points[2].isApprox(Eigen::Vector3f(1, 1, 2)));
+  shape_msgs::Mesh bad = toShapeMsg(mesh);
+  bad.triangles[1].vertex_indices[2] = 4;
+  EXPECT_THROW(fromShapeMsg(bad), FormatError);
+  bad = toShapeMsg(mesh);
+  bad.vertices[0].x = std::nan("");
+  EXPECT_THROW(fromShapeMsg(bad), FormatError);
 }

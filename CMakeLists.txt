@@ -548,6 +548,9 @@ hull_modelling_add_benchmark(footprints SOURCES bench/bench_footprints.cpp
 hull_modelling_add_executable(marker_frame
   SOURCES src/nodes/marker_frame_node.cpp
   LIBS hull_modelling_frames hull_modelling_ros)
+hull_modelling_add_executable(image_footprints
+  SOURCES src/nodes/image_footprints_node.cpp
+  LIBS hull_modelling_frames hull_modelling_tsdf hull_modelling_ros)
 hull_modelling_add_executable(goal_translator
   SOURCES src/nodes/goal_translator_node.cpp
   LIBS hull_modelling_frames)
@@ -559,6 +562,15 @@ if(CATKIN_ENABLE_TESTING)
     opencv_core opencv_calib3d)
   hull_modelling_use_ros(test_marker_frame_node)
   add_dependencies(test_marker_frame_node marker_frame goal_translator)
+  add_rostest_gtest(test_image_footprints_node test/integration/image_footprints.test
+    test/integration/test_image_footprints_node.cpp)
+  target_include_directories(test_image_footprints_node PRIVATE test)
+  target_compile_definitions(test_image_footprints_node PRIVATE
+    HULL_MODELLING_DATA_DIR="${HULL_MODELLING_DATA_DIR}")
+  target_link_libraries(test_image_footprints_node hull_modelling_sim_ros hull_modelling_frames
+    hull_modelling_ros opencv_core opencv_imgcodecs)
+  hull_modelling_use_ros(test_image_footprints_node)
+  add_dependencies(test_image_footprints_node image_footprints)
 endif()
 # --- end of module: frames
 

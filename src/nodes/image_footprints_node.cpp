@@ -62,7 +62,9 @@ class ImageFootprintsNode {
  public:
   ImageFootprintsNode(ros::NodeHandle& nh, ros::NodeHandle& pnh,
                       const nodes::ImageFootprintsNodeConfig& c)
-      : config_(c), pipeline_(c.footprints), listener_(buffer_) {
+      : config_(c),
+        pipeline_(c.footprints),
+        listener_(std::make_unique<tf2_ros::TransformListener>(buffer_)) {
     markers_pub_ = pnh.advertise<visualization_msgs::MarkerArray>(
         "footprints", 100, [this](const ros::SingleSubscriberPublisher& p) { p.publish(all()); });
     coverage_pub_ = pnh.advertise<visualization_msgs::Marker>("coverage", 1, true);
@@ -100,6 +102,22 @@ class ImageFootprintsNode {
     if (last > 0 && now - last < config_.warning_period) return;
     last = now;
     ROS_WARN("image_footprints: %s", why.c_str());
+  }
+
+  // A clock that went back (a bag replayed again) leaves tf data from the future;
+  // a new listener also receives the latched static transforms again.
+  void restartAfterTimeJump() {
+    const ros::Time now = ros::Time::now();
+    if (now < last_now_) {
+      ROS_WARN("image_footprints: time went back by %.3f s (bag looped?): tf buffer cleared",
+               (last_now_ - now).toSec());
+      listener_.reset();
+      buffer_.clear();
+      listener_ = std::make_unique<tf2_ros::TransformListener>(buffer_);
+      recent_.clear();
+      sweeps_.clear();
+    }
+    last_now_ = now;
   }
 
   std::optional<Eigen::Isometry3d> pose(const std::string& frame, const ros::Time& stamp,
@@ -149,6 +167,7 @@ class ImageFootprintsNode {
   // own time (tsdf::sweepInWorld, one lookup per column); the last few kept.
   void sweep(const sensor_msgs::PointCloud2::ConstPtr& msg) {
     if (map_) return;
+    restartAfterTimeJump();
     Points points;
     std::string error;
     try {
@@ -193,6 +212,7 @@ class ImageFootprintsNode {
 
   void image(const sensor_msgs::Image::ConstPtr& msg) {
     ++received_;
+    restartAfterTimeJump();
     const double stamp = msg->header.stamp.toSec();
     recent_.emplace_back(stamp, msg);
     while (recent_.front().first < stamp - config_.footprints.report_window - 1)
@@ -349,7 +369,8 @@ class ImageFootprintsNode {
   const nodes::ImageFootprintsNodeConfig config_;
   frames::FootprintPipeline pipeline_;
   tf2_ros::Buffer buffer_;
-  tf2_ros::TransformListener listener_;
+  std::unique_ptr<tf2_ros::TransformListener> listener_;
+  ros::Time last_now_;
   std::optional<frames::CameraModel> camera_;
   common::TriangleMesh mesh_;
   std::unique_ptr<frames::CoverageMap> map_;  ///< and the ray query of the footprints

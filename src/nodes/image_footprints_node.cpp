@@ -10,23 +10,27 @@
 // yellow, red when a report marks it, with its label and score as text, and the
 // outline as a line strip), ~coverage (a TRIANGLE_LIST marker, one colour per
 // triangle: grey unseen, viridis by the number of images) and ~covered_share
-// (std_msgs/Float64), both recomputed at most every coverage_period s when the
-// footprints or the mesh changed. ~save (SaveFile: a directory, default
-// save_directory) writes footprints.csv/json, images/*.png, coverage.ply/json.
+// (std_msgs/Float64), both recomputed, in a worker thread, at most every
+// coverage_period s when the footprints or the mesh changed. ~save (SaveFile:
+// a directory, default save_directory) writes footprints.csv/json,
+// images/*.png (kept in memory as PNG until then) and coverage.ply/json.
 // Images without camera_info, without tf at their stamp or without a depth are
 // skipped and counted on /diagnostics with a throttled warning.
 
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <deque>
 #include <filesystem>
 #include <map>
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <stdexcept>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <diagnostic_updater/diagnostic_updater.h>
@@ -91,6 +95,10 @@ class ImageFootprintsNode {
                                        : config_.mesh_file.c_str());
   }
 
+  ~ImageFootprintsNode() {
+    if (worker_.joinable()) worker_.join();
+  }
+
  private:
   // Counts a skipped input; the warning is throttled per reason (`key`, else the counter).
   void skip(size_t* counter, const std::string& why, const void* key = nullptr) {
@@ -136,14 +144,14 @@ class ImageFootprintsNode {
 
   void setMesh(common::TriangleMesh mesh, const std::string& from) {
     pipeline_.setMesh(nullptr);
-    map_.reset();  // a mesh without triangles leaves none
-    mesh_ = std::move(mesh);
-    if (!mesh_.triangles.empty()) {
-      map_ = std::make_unique<frames::CoverageMap>(mesh_, config_.coverage);
+    map_.reset();  // a mesh without triangles leaves none (a coverage under way keeps its own)
+    mesh_ = std::make_shared<const common::TriangleMesh>(std::move(mesh));
+    if (!mesh_->triangles.empty()) {
+      map_ = std::make_shared<const frames::CoverageMap>(*mesh_, config_.coverage);
       pipeline_.setMesh(&map_->rayQuery());
     }
     ++mesh_version_;
-    ROS_INFO_ONCE("image_footprints: mesh of %zu triangles from %s", mesh_.triangles.size(),
+    ROS_INFO_ONCE("image_footprints: mesh of %zu triangles from %s", mesh_->triangles.size(),
                   from.c_str());
   }
 
@@ -283,18 +291,27 @@ class ImageFootprintsNode {
     return map_->compute(frames::coverageViews(pipeline_.footprints(), *camera_));
   }
 
+  // In a worker, so that a large mesh never holds up the images: the views of
+  // the footprints now, against the mesh now; skipped while one is under way.
   void publishCoverage() {
-    if (footprints_version_ == covered_[0] && mesh_version_ == covered_[1]) return;
-    coverage_ = coverage();
-    if (!coverage_) return;
-    covered_ = {footprints_version_, mesh_version_};
-    visualization_msgs::Marker m =
-        conversions::coverageMarker(mesh_, *coverage_, config_.world_frame);
-    m.header.stamp = ros::Time::now();
-    coverage_pub_.publish(m);
-    std_msgs::Float64 share;
-    share.data = coverage_->coveredShare();
-    share_pub_.publish(share);
+    const std::array<size_t, 2> versions{{footprints_version_, mesh_version_}};
+    if (!map_ || !camera_ || computing_ || versions == covered_) return;
+    covered_ = versions;
+    if (worker_.joinable()) worker_.join();
+    computing_ = true;
+    worker_ = std::thread([this, map = map_, mesh = mesh_,
+                           views = frames::coverageViews(pipeline_.footprints(), *camera_)] {
+      const frames::CoverageResult r = map->compute(views);
+      visualization_msgs::Marker m = conversions::coverageMarker(*mesh, r, config_.world_frame);
+      m.header.stamp = ros::Time::now();
+      coverage_pub_.publish(m);
+      std_msgs::Float64 share;
+      share.data = r.coveredShare();
+      share_pub_.publish(share);
+      std::lock_guard<std::mutex> lock(coverage_mutex_);
+      coverage_ = r;
+      computing_ = false;
+    });
   }
 
   bool save(SaveFile::Request& req, SaveFile::Response& res) {
@@ -314,7 +331,7 @@ class ImageFootprintsNode {
       std::string message = std::to_string(footprints.size()) + " footprints and " +
                             std::to_string(images) + " images written to " + dir;
       if (const std::optional<frames::CoverageResult> r = coverage()) {
-        frames::writeCoveragePly(dir + "/coverage.ply", mesh_, *r);
+        frames::writeCoveragePly(dir + "/coverage.ply", *mesh_, *r);
         frames::writeCoverageJson(dir + "/coverage.json", *r, config_.coverage);
         message += ", coverage.ply (" + std::to_string(100 * r->coveredShare()) + " % covered)";
       }
@@ -358,10 +375,13 @@ class ImageFootprintsNode {
         {"sweeps_malformed", sweeps_malformed_},
         {"bad_camera_info", bad_camera_info_},
         {"bad_meshes", bad_meshes_},
-        {"mesh_triangles", mesh_.triangles.size()}};
+        {"mesh_triangles", mesh_->triangles.size()}};
     for (const auto& [key, value] : counts) s.add(key, value);
-    s.add("covered_share", coverage_ ? coverage_->coveredShare() : 0.0);
-    s.add("resolved_share", coverage_ ? coverage_->resolvedShare() : 0.0);
+    {
+      std::lock_guard<std::mutex> lock(coverage_mutex_);
+      s.add("covered_share", coverage_ ? coverage_->coveredShare() : 0.0);
+      s.add("resolved_share", coverage_ ? coverage_->resolvedShare() : 0.0);
+    }
     s.add("last_skip", last_skip_);
     reported_skips_ = skips_;
   }
@@ -372,9 +392,13 @@ class ImageFootprintsNode {
   std::unique_ptr<tf2_ros::TransformListener> listener_;
   ros::Time last_now_;
   std::optional<frames::CameraModel> camera_;
-  common::TriangleMesh mesh_;
-  std::unique_ptr<frames::CoverageMap> map_;  ///< and the ray query of the footprints
-  std::optional<frames::CoverageResult> coverage_;
+  std::shared_ptr<const common::TriangleMesh> mesh_ =
+      std::make_shared<const common::TriangleMesh>();
+  std::shared_ptr<const frames::CoverageMap> map_;  ///< and the ray query of the footprints
+  std::mutex coverage_mutex_;                       ///< coverage_, written by the worker
+  std::optional<frames::CoverageResult> coverage_;  ///< the last one published
+  std::thread worker_;                              ///< computes and publishes a coverage
+  std::atomic<bool> computing_{false};
   std::deque<std::pair<double, Points>> sweeps_;                        ///< in world_frame
   std::deque<std::pair<double, sensor_msgs::Image::ConstPtr>> recent_;  ///< for late reports
   std::map<std::string, std::vector<uint8_t>> pngs_;                    ///< by image file

@@ -564,7 +564,7 @@ if(CATKIN_ENABLE_TESTING)
   add_dependencies(test_marker_frame_node marker_frame goal_translator)
   add_rostest_gtest(test_image_footprints_node test/integration/image_footprints.test
     test/integration/test_image_footprints_node.cpp)
-  target_include_directories(test_image_footprints_node PRIVATE test)
+  target_include_directories(test_image_footprints_node PRIVATE test src/nodes)
   target_compile_definitions(test_image_footprints_node PRIVATE
     HULL_MODELLING_DATA_DIR="${HULL_MODELLING_DATA_DIR}")
   target_link_libraries(test_image_footprints_node hull_modelling_sim_ros hull_modelling_frames

@@ -46,6 +46,7 @@
 #include "hull_modelling/ros/survey_writer.h"
 #include "hull_modelling/sim/ray_caster.h"
 #include "hull_modelling/sim/world.h"
+#include "image_footprints_params.h"
 #include "ros_test_support.h"
 #include "test_support.h"
 
@@ -313,6 +314,15 @@ TEST_F(ImageFootprintsNode, TheConfigFileGivesEveryCoreParameterItsDefault) {
   }
   ASSERT_EQ(params.size(), 13u);
   test::expectParametersAtDefaults(kNode, params);
+  // The node's own (diagnostic_period and coverage_period are set by the .test file).
+  nodes::ImageFootprintsNodeConfig d;
+  test::expectParametersAtDefaults(kNode, {{"world_frame", &d.world_frame, ""},
+                                           {"mesh_file", &d.mesh_file, ""},
+                                           {"tf_timeout", &d.tf_timeout, ""},
+                                           {"max_sweep_age", &d.max_sweep_age, ""},
+                                           {"marker_size", &d.marker_size, ""},
+                                           {"save_directory", &d.save_directory, ""},
+                                           {"warning_period", &d.warning_period, ""}});
 }
 
 TEST_F(ImageFootprintsNode, ImagesWithoutCameraInfoOrTfOrLidarPointsAreSkippedAndCounted) {

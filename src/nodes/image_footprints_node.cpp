@@ -10,8 +10,9 @@
 // yellow, red when a report marks it, with its label and score as text, and the
 // outline as a line strip), ~coverage (a TRIANGLE_LIST marker, one colour per
 // triangle: grey unseen, viridis by the number of images) and ~covered_share
-// (std_msgs/Float64), both recomputed, in a worker thread, at most every
-// coverage_period s when the footprints or the mesh changed. ~save (SaveFile:
+// (std_msgs/Float64), both recomputed at most every coverage_period s when the
+// footprints or the mesh changed. A worker thread does both the coverage and
+// the BVH of each new mesh (used from the next period on), one at a time. ~save (SaveFile:
 // a directory, default save_directory) writes footprints.csv/json,
 // images/*.png (kept in memory as PNG until then) and coverage.ply/json.
 // Images without camera_info, without tf at their stamp or without a depth are
@@ -31,6 +32,8 @@
 #include <stdexcept>
 #include <string>
 #include <thread>
+#include <tuple>
+#include <utility>
 #include <vector>
 
 #include <diagnostic_updater/diagnostic_updater.h>
@@ -75,7 +78,7 @@ class ImageFootprintsNode {
     share_pub_ = pnh.advertise<std_msgs::Float64>("covered_share", 1, true);
     save_srv_ = pnh.advertiseService("save", &ImageFootprintsNode::save, this);
     if (!config_.mesh_file.empty()) {
-      setMesh(common::readPly(config_.mesh_file), config_.mesh_file);
+      useMesh(build(common::readPly(config_.mesh_file), config_.coverage));
     } else {
       subs_.push_back(nh.subscribe("mesh", 1, &ImageFootprintsNode::meshMsg, this));
     }
@@ -88,7 +91,7 @@ class ImageFootprintsNode {
     timers_ = {nh.createWallTimer(ros::WallDuration(config_.diagnostic_period),
                                   [this](const ros::WallTimerEvent&) { updater_.force_update(); }),
                nh.createWallTimer(ros::WallDuration(config_.coverage_period),
-                                  [this](const ros::WallTimerEvent&) { publishCoverage(); })};
+                                  [this](const ros::WallTimerEvent&) { tick(); })};
     ROS_INFO("image_footprints: images on %s placed in '%s' on %s", subs_.back().getTopic().c_str(),
              config_.world_frame.c_str(),
              config_.mesh_file.empty() ? "the mesh topic's mesh, or LiDAR until one comes"
@@ -142,22 +145,28 @@ class ImageFootprintsNode {
     }
   }
 
-  void setMesh(common::TriangleMesh mesh, const std::string& from) {
-    pipeline_.setMesh(nullptr);
-    map_.reset();  // a mesh without triangles leaves none (a coverage under way keeps its own)
-    mesh_ = std::make_shared<const common::TriangleMesh>(std::move(mesh));
-    if (!mesh_->triangles.empty()) {
-      map_ = std::make_shared<const frames::CoverageMap>(*mesh_, config_.coverage);
-      pipeline_.setMesh(&map_->rayQuery());
-    }
-    ++mesh_version_;
-    ROS_INFO_ONCE("image_footprints: mesh of %zu triangles from %s", mesh_->triangles.size(),
-                  from.c_str());
+  // A mesh and its CoverageMap (the BVH of the footprints' rays too; none
+  // without triangles): built in the worker, about 1 s for 1 M triangles.
+  using MeshAndMap = std::pair<std::shared_ptr<const common::TriangleMesh>,
+                               std::shared_ptr<const frames::CoverageMap>>;
+  static MeshAndMap build(common::TriangleMesh mesh, const frames::CoverageConfig& config) {
+    auto m = std::make_shared<const common::TriangleMesh>(std::move(mesh));
+    return {m, m->triangles.empty() ? nullptr
+                                    : std::make_shared<const frames::CoverageMap>(*m, config)};
   }
 
+  void useMesh(MeshAndMap built) {
+    pipeline_.setMesh(nullptr);
+    std::tie(mesh_, map_) = std::move(built);  // a coverage under way keeps its own
+    if (map_) pipeline_.setMesh(&map_->rayQuery());
+    ++mesh_version_;
+    ROS_INFO_ONCE("image_footprints: mesh of %zu triangles", mesh_->triangles.size());
+  }
+
+  // The newest mesh waits for the worker (the images go on with the last one).
   void meshMsg(const shape_msgs::Mesh::ConstPtr& msg) {
     try {
-      setMesh(conversions::fromShapeMsg(*msg), "the mesh topic");
+      pending_mesh_ = conversions::fromShapeMsg(*msg);
     } catch (const std::exception& e) {
       skip(&bad_meshes_, std::string("mesh refused: ") + e.what());
     }
@@ -291,25 +300,45 @@ class ImageFootprintsNode {
     return map_->compute(frames::coverageViews(pipeline_.footprints(), *camera_));
   }
 
-  // In a worker, so that a large mesh never holds up the images: the views of
-  // the footprints now, against the mesh now; skipped while one is under way.
-  void publishCoverage() {
-    const std::array<size_t, 2> versions{{footprints_version_, mesh_version_}};
-    if (!map_ || !camera_ || computing_ || versions == covered_) return;
-    covered_ = versions;
+  // In a worker, so that a large mesh never holds up the images, one job at a
+  // time: the BVH of a new mesh (used from the next tick on), else the coverage
+  // of the footprints now when they or the mesh changed.
+  void tick() {
+    if (computing_) return;
     if (worker_.joinable()) worker_.join();
+    if (built_) useMesh(std::move(*built_)), built_.reset();
+    const std::array<size_t, 2> versions{{footprints_version_, mesh_version_}};
+    if (pending_mesh_) {
+      work([this, mesh = std::move(*pending_mesh_)]() mutable {
+        built_ = build(std::move(mesh), config_.coverage);
+      });
+      pending_mesh_.reset();
+    } else if (map_ && camera_ && versions != covered_) {
+      covered_ = versions;
+      work([this, map = map_, mesh = mesh_,
+            views = frames::coverageViews(pipeline_.footprints(), *camera_)] {
+        const frames::CoverageResult r = map->compute(views);
+        visualization_msgs::Marker m = conversions::coverageMarker(*mesh, r, config_.world_frame);
+        m.header.stamp = ros::Time::now();
+        coverage_pub_.publish(m);
+        std_msgs::Float64 share;
+        share.data = r.coveredShare();
+        share_pub_.publish(share);
+        std::lock_guard<std::mutex> lock(coverage_mutex_);
+        coverage_ = r;
+      });
+    }
+  }
+
+  template <typename Job>
+  void work(Job job) {
     computing_ = true;
-    worker_ = std::thread([this, map = map_, mesh = mesh_,
-                           views = frames::coverageViews(pipeline_.footprints(), *camera_)] {
-      const frames::CoverageResult r = map->compute(views);
-      visualization_msgs::Marker m = conversions::coverageMarker(*mesh, r, config_.world_frame);
-      m.header.stamp = ros::Time::now();
-      coverage_pub_.publish(m);
-      std_msgs::Float64 share;
-      share.data = r.coveredShare();
-      share_pub_.publish(share);
-      std::lock_guard<std::mutex> lock(coverage_mutex_);
-      coverage_ = r;
+    worker_ = std::thread([this, job = std::move(job)]() mutable {
+      try {
+        job();
+      } catch (const std::exception& e) {
+        ROS_ERROR("image_footprints: %s", e.what());
+      }
       computing_ = false;
     });
   }
@@ -394,10 +423,12 @@ class ImageFootprintsNode {
   std::optional<frames::CameraModel> camera_;
   std::shared_ptr<const common::TriangleMesh> mesh_ =
       std::make_shared<const common::TriangleMesh>();
-  std::shared_ptr<const frames::CoverageMap> map_;  ///< and the ray query of the footprints
-  std::mutex coverage_mutex_;                       ///< coverage_, written by the worker
-  std::optional<frames::CoverageResult> coverage_;  ///< the last one published
-  std::thread worker_;                              ///< computes and publishes a coverage
+  std::shared_ptr<const frames::CoverageMap> map_;    ///< and the ray query of the footprints
+  std::mutex coverage_mutex_;                         ///< coverage_, written by the worker
+  std::optional<frames::CoverageResult> coverage_;    ///< the last one published
+  std::optional<common::TriangleMesh> pending_mesh_;  ///< the newest from `mesh`
+  std::optional<MeshAndMap> built_;                   ///< by the worker, for the next tick
+  std::thread worker_;  ///< builds a mesh's map or computes and publishes a coverage
   std::atomic<bool> computing_{false};
   std::deque<std::pair<double, Points>> sweeps_;                        ///< in world_frame
   std::deque<std::pair<double, sensor_msgs::Image::ConstPtr>> recent_;  ///< for late reports

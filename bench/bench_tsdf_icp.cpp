@@ -14,11 +14,12 @@
 //           for it included; against the same pipeline without ICP).
 // The maps are those of IntegratorConfig::forLidar() (distances along the normals
 // over each return's footprint), as the node and offline_model build them.
-// Also reported: completeness by distance band, the same without ICP, ICP against
-// a map of distances along the rays and against one without footprints, the ICP
-// wall time per sweep, and a drifting odometry (true poses with a random-walk drift,
-// sim::DriftModel) with and without ICP: its absolute trajectory error before and
-// after.
+// Also reported: completeness by distance band, the accuracy of the parts thicker
+// than 12 cm apart, the same without ICP, ICP against a map of distances along the
+// rays and against one without footprints, the same map along the true poses in
+// `hull` (the floor of what the poses can give), the ICP wall time per sweep, and
+// a drifting odometry (true poses with a random-walk drift, sim::DriftModel) with
+// and without ICP: its absolute trajectory error before and after.
 // Usage: bench_tsdf_icp [SECONDS [WORLD]]  (simulated survey length, default 60;
 // one world only: hull or tank)
 
@@ -108,7 +109,7 @@ class Sink : public sim::SurveySink {
  public:
   Sink(const sim::SurveySimulator& sim, const sim::VesselMotionConfig& motion,
        const Eigen::Isometry3d& base_T_sensor)
-      : seen(sim.world().structure.mesh),
+      : seen(sim.world().structure.mesh, 0.05f, 0.05f),
         sim_(sim),
         motion_(motion),
         base_T_sensor_(base_T_sensor),
@@ -134,6 +135,13 @@ class Sink : public sim::SurveySink {
     lone.normal_footprint = false;
     pipelines.emplace_back(
         std::make_unique<Pipeline>("odometry_icp_no_footprint", true, 0.0, 0.10f, lone));
+    // The floor: the true poses in `hull`.
+    const double start = sim.startTime();
+    const double pad_in_hull =
+        (sim::earthTHull(sim.world(), motion, start).inverse() * sim.trajectory().state(start).pose)
+            .translation()
+            .z();
+    pipelines.emplace_back(std::make_unique<Pipeline>("true_poses", false, pad_in_hull));
   }
 
   void lidarSweep(const std::string&, const common::PointCloud& sweep) override {
@@ -152,6 +160,7 @@ class Sink : public sim::SurveySink {
         common::StampedPose::fromTransform(s.stamp, drifting(s.stamp) * base_T_sensor_.inverse()));
     pipelines[2]->fuse(s, drifting, base_T_sensor_);
     pipelines[3]->fuse(s, drifting, base_T_sensor_);
+    pipelines[7]->fuse(s, hullTSensor(), base_T_sensor_);
 
     // Our odometry: a sweep is fused once the pose of the next one is known (its
     // columns reach up to that stamp).
@@ -185,13 +194,17 @@ class Sink : public sim::SurveySink {
     pipelines[1]->fuse(sweep, pose_at, base_T_sensor_);
     for (size_t k : {4, 5, 6}) pipelines[k]->fuse(sweep, pose_at, base_T_sensor_);
     if (pipelines[0]->integrator.integrationStarted()) {
-      const tsdf::SensorPoseFunction hull_T_sensor = [this](double t) {
-        return sim::earthTHull(sim_.world(), motion_, t).inverse() *
-               sim_.trajectory().state(t).pose * base_T_sensor_;
-      };
       const tsdf::IntegratorConfig& c = pipelines[0]->integrator.config();
-      bench::addSweepToSeenSurface(sweep, hull_T_sensor, c.robot_radius, c.max_range, &seen);
+      bench::addSweepToSeenSurface(sweep, hullTSensor(), c.robot_radius, c.max_range, &seen);
     }
+  }
+
+  /// The true sensor pose in `hull` at any time.
+  tsdf::SensorPoseFunction hullTSensor() const {
+    return [this](double t) {
+      return sim::earthTHull(sim_.world(), motion_, t).inverse() * sim_.trajectory().state(t).pose *
+             base_T_sensor_;
+    };
   }
 
   const sim::SurveySimulator& sim_;
@@ -270,8 +283,9 @@ bool runCase(const char* world, uint32_t seed, double duration) {
     const common::TrajectoryError e =
         common::absoluteTrajectoryError(p->corrected, sink.truth_hull);
     const common::TriangleMesh mesh = meshOf(*p);
-    const bench::DistanceSummary error =
-        bench::summarize(bench::vertexErrors(mesh, truth, e.alignment, &surroundings));
+    const std::vector<bench::VertexError> errors =
+        bench::vertexErrors(mesh, truth, e.alignment, &surroundings);
+    const bench::DistanceSummary error = bench::summarize(errors);
     // No vertex near the structure: no model at all.
     const double mean = error.count > 0 ? error.mean : 1e9;
     const double p95 = error.count > 0 ? error.p95 : 1e9;
@@ -292,7 +306,15 @@ bool runCase(const char* world, uint32_t seed, double duration) {
       bench::info(prefix + "mesh_mean_distance", mean, "m");
       bench::info(prefix + "mesh_p95_distance", p95, "m");
     }
-    if (p->name.rfind("odometry", 0) == 0) {
+    // Beside them, the parts a voxel grid can represent (thicker than 12 cm).
+    std::vector<double> other;
+    for (const bench::VertexError& v : errors) {
+      if (!thin_triangle[v.triangle]) other.push_back(v.distance);
+    }
+    const bench::DistanceSummary thick = bench::summarize(other);
+    bench::info(prefix + "other_parts.mean_distance", thick.mean, "m");
+    bench::info(prefix + "other_parts.p95_distance", thick.p95, "m");
+    if (p->name.rfind("odometry", 0) == 0 || p->name == "true_poses") {
       // The field pipeline is targeted; the other maps with ICP are compared.
       const bool targeted = p->name == "odometry_icp" || p->name == "odometry_icp_150mm";
       all_met = bench::reportCompleteness(prefix, seen, mesh, p->layer.voxelSize(), false,

@@ -33,9 +33,10 @@ std::vector<SurfaceSample> sampleSurface(const common::TriangleMesh& mesh, float
 class SeenSurface {
  public:
   /// Samples `reference` every `spacing` m (sampleSurface); a sample is seen once
-  /// a measured point lies within `radius` m of it. Throws std::invalid_argument
-  /// for a spacing or radius <= 0.
-  SeenSurface(const common::TriangleMesh& reference, float spacing = 0.05f, float radius = 0.10f,
+  /// a measured point lies within `radius` m of it (by default 5 cm, as the TSDF
+  /// benches count it: a wider radius also counts the faces beside an edge that
+  /// no return fell on). Throws std::invalid_argument for a spacing or radius <= 0.
+  SeenSurface(const common::TriangleMesh& reference, float spacing = 0.05f, float radius = 0.05f,
               uint32_t seed = 1);
 
   /// A measured point in the reference's frame, taken from `range` m.

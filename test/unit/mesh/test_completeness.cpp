@@ -70,6 +70,24 @@ TEST(Completeness, ASampleIsSeenFromTheLeastRangeOfAPointWithinTheRadius) {
   EXPECT_EQ(seen.seenCount(), expected);
 }
 
+TEST(Completeness, BySamplesWithinFiveCentimetresOfAPointByDefault) {
+  // The benches' definition of a seen sample: a return within 5 cm. A point
+  // 7 cm off the square sees nothing; one 2 cm off sees the samples within
+  // 5 cm of it, counted by brute force.
+  const common::TriangleMesh ref = square();
+  mesh::SeenSurface seen(ref);
+  seen.add(Eigen::Vector3f(0.5f, 0.5f, 0.07f), 10.0f);
+  EXPECT_EQ(seen.seenCount(), 0u);
+  const Eigen::Vector3f p(0.3f, 0.6f, 0.02f);
+  seen.add(p, 10.0f);
+  size_t expected = 0;
+  for (const mesh::SurfaceSample& s : mesh::sampleSurface(ref, 0.05f)) {
+    expected += (s.point - p).norm() <= 0.05f;
+  }
+  ASSERT_GT(expected, 0u);
+  EXPECT_EQ(seen.seenCount(), expected);
+}
+
 TEST(Completeness, ShareOfTheSeenSurfaceNearTheModelByRange) {
   // Two unit squares, the second 5 m above the first; the first seen from 5 m,
   // the second from 25 m, each all over.

@@ -102,9 +102,11 @@ bool evaluateMesh(tsdf::TsdfLayer& layer, const sim::World& world,
     bench::info(p + "mesh_mean_distance", all.mean, "m");
     bench::info(p + "mesh_p95_distance", all.p95, "m");
   }
+  // Beside them, the parts a voxel grid can represent (thicker than 12 cm), then
+  // the thin ones.
   for (const auto& [name, d] :
-       {std::pair<const char*, const std::vector<double>&>{"thin_parts", thin},
-        {"other_parts", thick}}) {
+       {std::pair<const char*, const std::vector<double>&>{"other_parts", thick},
+        {"thin_parts", thin}}) {
     const bench::DistanceSummary s = bench::summarize(d);
     bench::info(p + name + ".vertices", static_cast<double>(s.count), "vertices");
     bench::info(p + name + ".mean_distance", s.mean, "m");

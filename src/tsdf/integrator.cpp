@@ -35,13 +35,17 @@ constexpr float kMaxStretch = 4.0f;
 // front of the surface: enough for the crossing, not the whole truncation.
 constexpr float kFootprintFrontVoxels = 1.5f;
 
-// A far return with a neighbour on one side only along both grid directions (a
-// corner of what it saw, or a part two returns across, as a pipe from afar)
-// also stands for this many voxels past itself on its open sides: else the
-// rays of its footprint all pass towards its neighbours, none through it, and
-// the voxels around it go unobserved. From this range on, m.
+// A return with a neighbour on one side only along a grid direction (the edge of
+// what it saw, as the top of a pipe against what lies behind it, or a corner)
+// whose grid step that way is at least kOpenSideMinStepVoxels (far away) also
+// stands for the free space up to kOpenSideVoxels past itself on that side.
+// Rays to there stop at its tangent plane, with no band behind it: the voxels
+// just past the edge are observed in front of the surface, so the cubes at the
+// edge close, and no surface is placed where nothing was seen. Without them no
+// ray of a sweep reaches those voxels (the next return that way is far behind,
+// or none), and the edge of a far surface is not meshed.
 constexpr float kOpenSideVoxels = 0.5f;
-constexpr float kOpenSideMinRange = 25.0f;
+constexpr float kOpenSideMinStepVoxels = 3.5f;
 
 // The per-thread part of the integration: walks every ray and applies the
 // updates of the blocks this thread owns.
@@ -284,18 +288,13 @@ Eigen::Vector3f TsdfIntegrator::gridNormal(const common::PointCloud& sweep, size
       return Eigen::Vector3f::Zero();
     }
   }
-  const bool open_row = (f.lo[0] == 0.0f) != (f.hi[0] == 0.0f);
-  const bool open_column = (f.lo[1] == 0.0f) != (f.hi[1] == 0.0f);
-  if (open_row && open_column && range >= kOpenSideMinRange) {
-    const float steps[2] = {f.a.norm(), f.b.norm()};
-    for (int k = 0; k < 2; ++k) {
-      const float e = std::min(0.5f, kOpenSideVoxels * layer_->voxelSize() / steps[k]);
-      if (f.lo[k] == 0.0f) {
-        f.lo[k] = -e;
-      } else {
-        f.hi[k] = e;
-      }
-    }
+  const float voxel = layer_->voxelSize();
+  for (int k = 0; k < 2; ++k) {
+    const float step = (k == 0 ? f.a : f.b).norm();
+    const bool one_sided = (f.lo[k] == 0.0f) != (f.hi[k] == 0.0f);
+    if (!one_sided || step < kOpenSideMinStepVoxels * voxel) continue;
+    const float e = std::min(0.5f, kOpenSideVoxels * voxel / step);
+    f.open[k] = f.lo[k] == 0.0f ? -e : e;
   }
 
   *footprint = f;
@@ -441,20 +440,29 @@ void TsdfIntegrator::castRays(const std::vector<float>* intensity,
       // Rays through the footprint a voxel apart or less, each with the ray's
       // weight (each crosses about the voxels a lone ray would); only the
       // central one reaches the whole truncation in front, the others the
-      // voxels next to the surface.
+      // voxels next to the surface. The rays to an open end (Footprint::open)
+      // end at the surface.
       const int na = std::max(1, static_cast<int>(std::ceil(ea / voxel)));
       const int nb = std::max(1, static_cast<int>(std::ceil(eb / voxel)));
+      const auto castAt = [&](float u, float v, bool open_end) {
+        const Eigen::Vector3f q = ray.point + u * f.a + v * f.b;
+        const float range = (q - ray.origin).norm();
+        if (!(range > 0.0f)) return;
+        const bool central = std::abs(u) + std::abs(v) < 1e-6f;
+        caster->cast(ray.origin, q, range, ray.normal, ray.weight, i, c,
+                     central ? truncation_ : front, open_end ? 0.0f : ray.behind);
+      };
+      const auto vAt = [&](int kb) {
+        return sb * (f.lo[1] + (kb + 0.5f) / nb * (f.hi[1] - f.lo[1]));
+      };
       for (int ka = 0; ka < na; ++ka) {
         const float u = sa * (f.lo[0] + (ka + 0.5f) / na * (f.hi[0] - f.lo[0]));
-        for (int kb = 0; kb < nb; ++kb) {
-          const float v = sb * (f.lo[1] + (kb + 0.5f) / nb * (f.hi[1] - f.lo[1]));
-          const Eigen::Vector3f q = ray.point + u * f.a + v * f.b;
-          const float range = (q - ray.origin).norm();
-          if (!(range > 0.0f)) continue;
-          const bool central = std::abs(u) + std::abs(v) < 1e-6f;
-          caster->cast(ray.origin, q, range, ray.normal, ray.weight, i, c,
-                       central ? truncation_ : front, ray.behind);
-        }
+        for (int kb = 0; kb < nb; ++kb) castAt(u, vAt(kb), false);
+        if (f.open[1] != 0.0f) castAt(u, sb * f.open[1], true);
+      }
+      if (f.open[0] != 0.0f) {
+        for (int kb = 0; kb < nb; ++kb) castAt(sa * f.open[0], vAt(kb), true);
+        if (f.open[1] != 0.0f) castAt(sa * f.open[0], sb * f.open[1], true);
       }
     }
   };

@@ -125,12 +125,15 @@ struct IntegrationStats {
 /// The share of the surface a return stands for (IntegratorConfig::
 /// normal_footprint), on its tangent plane: point + u a + v b for u, v in
 /// [lo, hi], a and b one grid step along the row and the column, lo -1/2 (hi
-/// 1/2) towards a neighbour that took part in the normal, else 0 (or a little
-/// past the return, far away, when both directions have one such neighbour);
-/// the ray alone when a and b are zero.
+/// 1/2) towards a neighbour that took part in the normal, else 0; the ray alone
+/// when a and b are zero. Far away, along a direction with such a neighbour on
+/// one side only, `open` (u, v; 0: none) is a little past the return on the
+/// other side: the free space up to there is observed in front of the plane,
+/// nothing behind it.
 struct Footprint {
   Eigen::Vector3f a = Eigen::Vector3f::Zero(), b = Eigen::Vector3f::Zero();
   Eigen::Vector2f lo = Eigen::Vector2f::Zero(), hi = Eigen::Vector2f::Zero();  ///< u, v
+  Eigen::Vector2f open = Eigen::Vector2f::Zero();                              ///< u, v
 };
 
 class TsdfIntegrator {

@@ -954,10 +954,10 @@ TEST(TsdfIntegrator, BandBehindTheSurfaceEndsAtBehindTruncation) {
 }
 
 TEST(TsdfIntegratorNormals, FarCornerReturnStandsForItsOwnVoxel) {
-  // A 2x2 grid on the plane x = 30 m, 0.3 m (3 voxels) apart: each return has a
-  // neighbour on one side only along the row and the column. The footprint of
-  // the corner return at (y, z) = (0.07, 0.07) reaches half a voxel past it, so
-  // its own voxels are observed, and no farther.
+  // A 2x2 grid on the plane x = 30 m, 0.4 m (4 voxels) apart: each return has a
+  // neighbour on one side only along the row and the column. The open ends of
+  // the corner return at (y, z) = (0.07, 0.07) lie half a voxel past it, so its
+  // own voxel is observed in front of the plane, and none farther.
   IntegratorConfig config = IntegratorConfig::forLidar();
   config.height_threshold = -std::numeric_limits<float>::infinity();
   TsdfLayer layer(0.1f, 8);
@@ -968,7 +968,7 @@ TEST(TsdfIntegratorNormals, FarCornerReturnStandsForItsOwnVoxel) {
   grid.width = 2;
   grid.height = 2;
   for (int r = 0; r < 2; ++r) {
-    for (int c = 0; c < 2; ++c) grid.points.emplace_back(29.95f, 0.3f * c, 0.3f * r);
+    for (int c = 0; c < 2; ++c) grid.points.emplace_back(29.95f, 0.4f * c, 0.4f * r);
   }
   integrator.integrateSweep(grid, [&](double) { return pose; });
   const TsdfVoxel* own = layer.voxel(Index3(299, 0, 0));  // centre 0.05 m in front
@@ -976,6 +976,40 @@ TEST(TsdfIntegratorNormals, FarCornerReturnStandsForItsOwnVoxel) {
   EXPECT_GT(own->weight, 0.0f);
   EXPECT_NEAR(own->distance, 0.05, 1e-4);
   for (const Index3& past : {Index3(299, -1, 0), Index3(299, 0, -1)}) {
+    const TsdfVoxel* v = layer.voxel(past);
+    EXPECT_TRUE(v == nullptr || v->weight == 0.0f);
+  }
+}
+
+TEST(TsdfIntegratorNormals, FarEdgeReturnMarksTheFreeSpacePastItsOpenSide) {
+  // Two rows of three returns on the plane x = 30 m, 0.15 m apart along a row
+  // and 0.4 m (4 voxels) apart between the rows, as the top of a pipe from afar
+  // with nothing above it. The middle return of the upper row, at z = 0.38 m,
+  // has neighbours on both sides along its row and one below it: its footprint
+  // reaches down to z = 0.18 m, and its open end half a voxel (0.05 m) above
+  // it. The rays to the open end mark the voxel above the return, z in
+  // [0.4, 0.5], 0.05 m in front of the plane, and nothing behind it.
+  IntegratorConfig config = IntegratorConfig::forLidar();
+  config.height_threshold = -std::numeric_limits<float>::infinity();
+  TsdfLayer layer(0.1f, 8);
+  TsdfIntegrator integrator(&layer, config);
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+  pose.translation() = Eigen::Vector3d(0.05, 0.05, 0.05);
+  common::PointCloud grid;
+  grid.width = 3;
+  grid.height = 2;
+  for (int r = 0; r < 2; ++r) {
+    for (int c = 0; c < 3; ++c) grid.points.emplace_back(29.95f, 0.15f * c, -0.07f + 0.4f * r);
+  }
+  integrator.integrateSweep(grid, [&](double) { return pose; });
+  const TsdfVoxel* above = layer.voxel(Index3(299, 2, 4));  // centre (29.95, 0.25, 0.45)
+  ASSERT_NE(above, nullptr);
+  EXPECT_GT(above->weight, 0.0f);
+  EXPECT_NEAR(above->distance, 0.05, 1e-4);
+  const TsdfVoxel* behind = layer.voxel(Index3(300, 2, 4));
+  EXPECT_TRUE(behind == nullptr || behind->weight == 0.0f);
+  // Along the rows the step is 1.5 voxels, too near for an open end.
+  for (const Index3& past : {Index3(299, -1, 0), Index3(299, 4, 0), Index3(299, -1, 3)}) {
     const TsdfVoxel* v = layer.voxel(past);
     EXPECT_TRUE(v == nullptr || v->weight == 0.0f);
   }

@@ -25,7 +25,10 @@ stamp_tolerance: 0.001   # s; a report names the image stamped within it
 footprint_max_range: 100.0   # m; a centre ray meets the hull within it
 lidar_axis_angle: 0.035      # rad; LiDAR points this near the optical axis give the depth
 lidar_min_points: 3          # LiDAR points near the axis a depth needs
-lidar_inlier_distance: 0.15  # m from the median depth; nearer points fit the local plane
+lidar_inlier_distance: 0.03  # m; LiDAR points this near the plane fitted (robustly) to those
+                             # round the axis are its inliers; the axis meets that plane, or
+                             # the points' median depth when no plane fits
+lidar_inlier_distance_per_m: 0.003  # m per m of range added to lidar_inlier_distance
 
 # --- coverage (CoverageConfig)
 coverage_max_distance: 20.0    # m from the camera a triangle is seen within

@@ -26,6 +26,7 @@ std::string FootprintConfig::check() const {
     return "lidar_axis_angle must be in (0, pi/2)";
   if (lidar_min_points < 1) return "lidar_min_points must be at least 1";
   if (!(lidar_inlier_distance > 0)) return "lidar_inlier_distance must be positive";
+  if (!(lidar_inlier_distance_per_m >= 0)) return "lidar_inlier_distance_per_m must be >= 0";
   return "";
 }
 
@@ -104,61 +105,169 @@ bool validCamera(const CameraModel& c) {
 /// Depth and normal along the axis from the LiDAR points near it.
 struct LidarDepth {
   bool ok = false;
+  bool plane = false;  ///< the depth is the axis' hit on a fitted plane (else the median)
   size_t points = 0;
   double depth = 0.0;
   Eigen::Vector3d normal = Eigen::Vector3d::Zero();  ///< zero when no plane fits
 };
 
+struct Plane {
+  Eigen::Vector3d normal = Eigen::Vector3d::Zero();  ///< unit; zero when none
+  double offset = 0.0;                               ///< normal . p = offset on the plane
+  double distance(const Eigen::Vector3d& p) const { return std::abs(normal.dot(p) - offset); }
+};
+
+/// The least-squares plane of the points where `use` is set, or none when
+/// there are fewer than 3 or they spread in one direction only (a scan line).
+Plane fitPlane(const std::vector<Eigen::Vector3d>& p, const std::vector<char>& use) {
+  Plane out;
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  size_t n = 0;
+  for (size_t i = 0; i < p.size(); ++i) {
+    if (!use[i]) continue;
+    mean += p[i];
+    ++n;
+  }
+  if (n < 3) return out;
+  mean /= static_cast<double>(n);
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+  for (size_t i = 0; i < p.size(); ++i) {
+    if (use[i]) cov += (p[i] - mean) * (p[i] - mean).transpose();
+  }
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov / static_cast<double>(n));
+  const Eigen::Vector3d lambda = eig.eigenvalues();  // increasing
+  if (!(lambda[1] > 1e-6 && lambda[1] > 4.0 * lambda[0])) return out;
+  out.normal = eig.eigenvectors().col(0);
+  out.offset = out.normal.dot(mean);
+  return out;
+}
+
+/// The surface the axis meets, from the LiDAR points in the cone round it: a
+/// plane fitted robustly to all of them (MSAC over sampled triples, each
+/// point's support weighted by its nearness to the axis, so that where the
+/// cone straddles an edge the surface under the axis wins), then refitted to
+/// its inliers, which lie within lidar_inlier_distance (+ per metre of range)
+/// of it. The axis meets that plane; the median depth is kept only when no
+/// plane fits (too few points, a single scan line, the plane seen edge-on).
 LidarDepth lidarDepth(const Eigen::Vector3d& o, const Eigen::Vector3d& d,
                       const std::vector<Eigen::Vector3f>& points, const FootprintConfig& config) {
   LidarDepth out;
   const double tan_max = std::tan(config.lidar_axis_angle);
-  std::vector<std::pair<double, Eigen::Vector3d>> near;  // depth along the axis, point
+  std::vector<Eigen::Vector3d> near;  // points in the cone
+  std::vector<double> depths;         // along the axis
+  std::vector<double> laterals;       // off the axis, in cone radii
   for (const Eigen::Vector3f& pf : points) {
     if (!pf.allFinite()) continue;
     const Eigen::Vector3d v = pf.cast<double>() - o;
     const double depth = v.dot(d);
     if (!(depth > 0) || depth > config.max_range) continue;
-    const double lateral = (v - depth * d).norm();
-    if (lateral <= tan_max * depth) near.emplace_back(depth, pf.cast<double>());
+    const double lateral = (v - depth * d).norm() / (tan_max * depth);
+    if (lateral > 1.0) continue;
+    near.push_back(pf.cast<double>());
+    depths.push_back(depth);
+    laterals.push_back(lateral);
   }
   out.points = near.size();
   if (near.size() < config.lidar_min_points) return out;
-  std::vector<double> depths(near.size());
-  for (size_t i = 0; i < near.size(); ++i) depths[i] = near[i].first;
-  std::nth_element(depths.begin(), depths.begin() + depths.size() / 2, depths.end());
-  const double median = depths[depths.size() / 2];
+  std::vector<double> sorted = depths;
+  std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+  const double median = sorted[sorted.size() / 2];
   out.ok = true;
   out.depth = median;
-  // The local plane of the inliers, met by the axis: exact on a flat patch
-  // however unevenly the beams sample the cone.
-  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-  size_t n = 0;
-  for (const auto& [depth, p] : near) {
-    if (std::abs(depth - median) <= config.lidar_inlier_distance) {
-      mean += p;
-      ++n;
+  if (near.size() < 3) return out;
+
+  const double inlier = config.lidar_inlier_distance + config.lidar_inlier_distance_per_m * median;
+  // Support near the axis counts most: a Gaussian of 0.35 cone radii.
+  const size_t n = near.size();
+  std::vector<double> weights(n);
+  for (size_t i = 0; i < n; ++i) {
+    weights[i] = std::exp(-0.5 * laterals[i] * laterals[i] / (0.35 * 0.35));
+  }
+  // The surface under the axis holds (2 of) the 3 points nearest the axis,
+  // however many more a surface beside or beyond it has.
+  std::vector<size_t> axial(n);
+  for (size_t i = 0; i < n; ++i) axial[i] = i;
+  const size_t n_axial = std::min<size_t>(3, n);
+  std::partial_sort(axial.begin(), axial.begin() + n_axial, axial.end(),
+                    [&](size_t a, size_t b) { return laterals[a] < laterals[b]; });
+  axial.resize(n_axial);
+  const size_t axial_needed = std::min<size_t>(2, n_axial);
+  auto cost = [&](const Plane& plane) {
+    double c = 0.0;
+    for (size_t i = 0; i < near.size(); ++i) {
+      const double e = std::min(plane.distance(near[i]), inlier) / inlier;
+      c += weights[i] * e * e;
+    }
+    return c;
+  };
+  // Sampled triples, each with one of the points nearest the axis (a fixed
+  // seed: the same footprint every time), or all of them when there are few.
+  Plane best;
+  double best_cost = std::numeric_limits<double>::infinity();
+  auto consider = [&](size_t a, size_t b, size_t c) {
+    Eigen::Vector3d normal = (near[b] - near[a]).cross(near[c] - near[a]);
+    const double len = normal.norm();
+    if (!(len > 1e-9)) return;
+    Plane plane;
+    plane.normal = normal / len;
+    plane.offset = plane.normal.dot(near[a]);
+    size_t on_axis = 0;
+    for (size_t i : axial) on_axis += plane.distance(near[i]) <= inlier;
+    if (on_axis < axial_needed) return;
+    const double c_cost = cost(plane);
+    if (c_cost < best_cost) {
+      best_cost = c_cost;
+      best = plane;
+    }
+  };
+  constexpr size_t kTriples = 400;
+  if (n * (n - 1) * (n - 2) / 6 <= kTriples) {
+    for (size_t a = 0; a < n; ++a)
+      for (size_t b = a + 1; b < n; ++b)
+        for (size_t c = b + 1; c < n; ++c) consider(a, b, c);
+  } else {
+    uint64_t state = 0x9e3779b97f4a7c15ull;
+    auto next = [&]() {  // splitmix64
+      uint64_t z = (state += 0x9e3779b97f4a7c15ull);
+      z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
+      z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
+      return static_cast<size_t>((z ^ (z >> 31)) % n);
+    };
+    for (size_t k = 0; k < kTriples; ++k) {
+      // Each triple holds one of the points nearest the axis.
+      const size_t a = axial[k % n_axial], b = next(), c = next();
+      if (a != b && b != c && a != c) consider(a, b, c);
     }
   }
-  if (n < 3) return out;
-  mean /= static_cast<double>(n);
-  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
-  for (const auto& [depth, p] : near) {
-    if (std::abs(depth - median) <= config.lidar_inlier_distance) {
-      cov += (p - mean) * (p - mean).transpose();
-    }
+  if (best.normal.squaredNorm() == 0) return out;
+  // Without a plane after all, the median depth of that surface's points.
+  std::vector<double> on_best;
+  for (size_t i = 0; i < n; ++i) {
+    if (best.distance(near[i]) <= inlier) on_best.push_back(depths[i]);
   }
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov / static_cast<double>(n));
-  const Eigen::Vector3d lambda = eig.eigenvalues();  // increasing
-  // A plane needs spread in two directions (not one scan line).
-  if (!(lambda[1] > 1e-6 && lambda[1] > 4.0 * lambda[0])) return out;
-  Eigen::Vector3d normal = eig.eigenvectors().col(0);
+  std::nth_element(on_best.begin(), on_best.begin() + on_best.size() / 2, on_best.end());
+  out.depth = on_best[on_best.size() / 2];
+  // Refit to the inliers until they no longer change.
+  Plane plane = best;
+  std::vector<char> use(n, 0);
+  for (int iteration = 0; iteration < 5; ++iteration) {
+    std::vector<char> next_use(n, 0);
+    for (size_t i = 0; i < n; ++i) next_use[i] = plane.distance(near[i]) <= inlier;
+    if (iteration > 0 && next_use == use) break;
+    use.swap(next_use);
+    const Plane refit = fitPlane(near, use);
+    if (refit.normal.squaredNorm() == 0) return out;  // the inliers are a scan line
+    plane = refit;
+  }
+  Eigen::Vector3d normal = plane.normal;
   if (normal.dot(d) > 0) normal = -normal;
   const double denom = d.dot(normal);
   if (std::abs(denom) < 0.1) return out;  // the plane is seen edge-on: keep the median
-  const double t = (mean - o).dot(normal) / denom;
-  if (std::abs(t - median) <= config.lidar_inlier_distance) out.depth = t;
+  const double t = (plane.offset - plane.normal.dot(o)) / plane.normal.dot(d);
+  if (!(t > 0) || t > config.max_range) return out;
+  out.depth = t;
   out.normal = normal;
+  out.plane = true;
   return out;
 }
 
@@ -205,6 +314,7 @@ FootprintResult computeFootprint(const FootprintImage& image, const FootprintCon
   } else {
     const LidarDepth depth = lidarDepth(o, d, *lidar_hull, config);
     f.lidar_points = depth.points;
+    f.lidar_plane = depth.plane;
     if (!depth.ok) {
       result.failure = FootprintFailure::kNoLidarPoints;
       return result;
@@ -504,7 +614,7 @@ std::string fixed(double v, int digits) {
 const char* kCsvHeader =
     "sequence,stamp,image,source,camera_x,camera_y,camera_z,camera_qx,camera_qy,camera_qz,"
     "camera_qw,hit_x,hit_y,hit_z,normal_x,normal_y,normal_z,distance,incidence,resolution_mm_"
-    "per_px,lidar_points,defect,score,label,selected_by_report,"
+    "per_px,lidar_points,lidar_plane,defect,score,label,selected_by_report,"
     "corner0_x,corner0_y,corner0_z,corner0_source,corner1_x,corner1_y,corner1_z,corner1_source,"
     "corner2_x,corner2_y,corner2_z,corner2_source,corner3_x,corner3_y,corner3_z,corner3_source";
 
@@ -564,9 +674,9 @@ void writeFootprintsCsv(const std::string& path, const std::vector<Footprint>& f
           for (double v : {f.hit.x(), f.hit.y(), f.hit.z()}) out << ',' << fixed(v, 6);
           for (double v : {f.normal.x(), f.normal.y(), f.normal.z()}) out << ',' << fixed(v, 9);
           out << ',' << fixed(f.distance, 6) << ',' << fixed(f.incidence, 9) << ','
-              << fixed(f.resolution, 6) << ',' << f.lidar_points << ',' << (f.defect ? 1 : 0) << ','
-              << fixed(f.score, 6) << ',' << csvField(f.label) << ','
-              << (f.selected_by_report ? 1 : 0);
+              << fixed(f.resolution, 6) << ',' << f.lidar_points << ',' << (f.lidar_plane ? 1 : 0)
+              << ',' << (f.defect ? 1 : 0) << ',' << fixed(f.score, 6) << ',' << csvField(f.label)
+              << ',' << (f.selected_by_report ? 1 : 0);
           for (int k = 0; k < 4; ++k) {
             for (int i = 0; i < 3; ++i) out << ',' << fixed(f.outline[k][i], 6);
             out << ',' << cornerSourceName(f.corner_source[k]);
@@ -590,9 +700,9 @@ std::vector<Footprint> readFootprintsCsv(const std::string& path) {
     ++row;
     if (line.empty()) continue;
     const std::vector<std::string> c = splitCsv(line);
-    if (c.size() != 41) {
+    if (c.size() != 42) {
       throw common::FormatError(path + ":" + std::to_string(row) + ": " + std::to_string(c.size()) +
-                                " fields, 41 expected");
+                                " fields, 42 expected");
     }
     auto num = [&](size_t i) {
       char* end = nullptr;
@@ -616,13 +726,14 @@ std::vector<Footprint> readFootprintsCsv(const std::string& path) {
     f.incidence = num(18);
     f.resolution = num(19);
     f.lidar_points = static_cast<size_t>(num(20));
-    f.defect = num(21) != 0;
-    f.score = static_cast<float>(num(22));
-    f.label = c[23];
-    f.selected_by_report = num(24) != 0;
+    f.lidar_plane = num(21) != 0;
+    f.defect = num(22) != 0;
+    f.score = static_cast<float>(num(23));
+    f.label = c[24];
+    f.selected_by_report = num(25) != 0;
     for (int k = 0; k < 4; ++k) {
-      f.outline[k] = {num(25 + 4 * k), num(26 + 4 * k), num(27 + 4 * k)};
-      f.corner_source[k] = parseCornerSource(c[28 + 4 * k]);
+      f.outline[k] = {num(26 + 4 * k), num(27 + 4 * k), num(28 + 4 * k)};
+      f.corner_source[k] = parseCornerSource(c[29 + 4 * k]);
     }
     out.push_back(f);
   }
@@ -654,6 +765,7 @@ void writeFootprintsJson(const std::string& path, const std::vector<Footprint>& 
         .add("incidence", f.incidence)
         .add("resolution_mm_per_px", f.resolution)
         .add("lidar_points", static_cast<double>(f.lidar_points))
+        .add("lidar_plane", f.lidar_plane)
         .add("defect", f.defect)
         .add("score", static_cast<double>(f.score))
         .add("label", f.label)

@@ -312,7 +312,7 @@ TEST_F(ImageFootprintsNode, TheConfigFileGivesEveryCoreParameterItsDefault) {
   for (const conversions::CoreParameter& p : conversions::coverageParameters(&coverage)) {
     params.push_back(p);
   }
-  ASSERT_EQ(params.size(), 13u);
+  ASSERT_EQ(params.size(), 14u);
   test::expectParametersAtDefaults(kNode, params);
   // The node's own (diagnostic_period and coverage_period are set by the .test file).
   nodes::ImageFootprintsNodeConfig d;

@@ -35,8 +35,11 @@ struct FootprintConfig {
   double max_range = 100.0;         ///< m: a centre ray meets the hull within it or not at all
   double lidar_axis_angle = 0.035;  ///< rad: LiDAR points this near the optical axis give the depth
   size_t lidar_min_points = 3;      ///< points near the axis a LiDAR depth needs
-  /// m: points this far (along the axis) from the median depth fit the local plane
-  double lidar_inlier_distance = 0.15;
+  /// m: LiDAR points this near the plane fitted to those round the axis are its
+  /// inliers, plus lidar_inlier_distance_per_m for each metre of range (the
+  /// LiDAR's noise and the hull's curvature across the cone both grow with it)
+  double lidar_inlier_distance = 0.03;
+  double lidar_inlier_distance_per_m = 0.003;  ///< m per m of range, added to the above
 
   /// The first problem of the configuration, or "".
   std::string check() const;
@@ -88,6 +91,10 @@ struct Footprint {
   double incidence = 0.0;   ///< rad, between the centre ray and the normal
   double resolution = 0.0;  ///< mm per pixel at the hit (distance / (f cos incidence))
   size_t lidar_points = 0;  ///< LiDAR points near the axis (LiDAR footprints)
+  /// LiDAR footprints: the centre is where the axis meets a plane fitted to
+  /// those points (true), or at the median depth of those on the surface under
+  /// the axis (or of all of them) when no plane fits (false).
+  bool lidar_plane = false;
   bool defect = false;
   float score = 0.0f;               ///< the highest score of its reports
   std::string label;                ///< the label of that report

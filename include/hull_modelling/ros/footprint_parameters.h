@@ -26,7 +26,9 @@ inline std::vector<CoreParameter> footprintParameters(frames::FootprintConfig* c
        "rad; LiDAR points this near the optical axis give the depth without a mesh"},
       {"lidar_min_points", &c->lidar_min_points, "LiDAR points near the axis a depth needs"},
       {"lidar_inlier_distance", &c->lidar_inlier_distance,
-       "m from the median depth; nearer points fit the local plane"},
+       "m; LiDAR points this near the plane fitted round the axis are its inliers"},
+      {"lidar_inlier_distance_per_m", &c->lidar_inlier_distance_per_m,
+       "m per m of range added to lidar_inlier_distance"},
   };
 }
 

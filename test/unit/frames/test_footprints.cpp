@@ -169,6 +169,57 @@ TEST(Footprint, OnAPlaneFromAMeshAndTheCornersWhereTheyMiss) {
   EXPECT_EQ(h.footprint.corner_source[3], frames::CornerSource::kMesh);
 }
 
+// LiDAR points round the axis on a plane at 60 degrees incidence, sampled
+// unevenly: the camera at the origin looks along +z at the plane
+// z = 10 + y tan(60 deg), whose far side (+y) holds most of the points. A point
+// on the ray (a, b, 1) lies at depth 10 / (1 - b tan(60 deg)) along the axis.
+TEST(Footprint, FromLidarPointsUnevenlyOnATiltedPlaneTheAxisMeetsItsPlane) {
+  const double tilt = 60.0 * M_PI / 180.0, k = std::tan(tilt);
+  auto on_plane = [&](double a, double b) {
+    const double z = 10.0 / (1.0 - b * k);
+    return Eigen::Vector3f(static_cast<float>(a * z), static_cast<float>(b * z),
+                           static_cast<float>(z));
+  };
+  // 3 points on the near side (b = -0.02), 5 at b = 0.01 and 6 at b = 0.02:
+  // the median (the 8th of 14 by depth) is on the line b = 0.01, at
+  // 10 / (1 - 0.01 tan 60) = 10.1763 m, 17.6 cm too deep.
+  std::vector<Eigen::Vector3f> points;
+  for (double a : {-0.01, 0.0, 0.01}) points.push_back(on_plane(a, -0.02));
+  for (double a : {-0.02, -0.01, 0.0, 0.01, 0.02}) points.push_back(on_plane(a, 0.01));
+  for (double a : {-0.025, -0.015, -0.005, 0.005, 0.015, 0.025})
+    points.push_back(on_plane(a, 0.02));
+  const double median = 10.0 / (1.0 - 0.01 * k);
+  ASSERT_NEAR(median - 10.0, 0.1763, 1e-4);
+  // And two returns off a rail 2 m in front of the plane, inside the cone.
+  std::vector<Eigen::Vector3f> with_rail = points;
+  with_rail.emplace_back(0.05f, -0.1f, 8.0f);
+  with_rail.emplace_back(0.10f, -0.1f, 8.0f);
+
+  frames::FootprintImage im = image(1.0, Eigen::Isometry3d::Identity());
+  const frames::FootprintConfig config;
+  for (const std::vector<Eigen::Vector3f>* cloud : {&points, &with_rail}) {
+    const frames::FootprintResult r = frames::computeFootprint(im, config, nullptr, cloud);
+    ASSERT_TRUE(r.ok()) << frames::failureName(r.failure);
+    const frames::Footprint& f = r.footprint;
+    EXPECT_EQ(f.source, frames::HitSource::kLidar);
+    EXPECT_EQ(f.lidar_points, cloud->size());
+    EXPECT_TRUE(f.lidar_plane);
+    EXPECT_NEAR(f.distance, 10.0, 1e-4) << "the median was " << median;
+    EXPECT_LT((f.hit - Eigen::Vector3d(0, 0, 10)).norm(), 1e-4) << f.hit.transpose();
+    EXPECT_LT((f.normal - Eigen::Vector3d(0, std::sin(tilt), -std::cos(tilt))).norm(), 1e-4)
+        << f.normal.transpose();
+    EXPECT_NEAR(f.incidence, tilt, 1e-4);
+  }
+
+  // One scan line only (b = 0.01): no plane fits, the median is kept and said so.
+  const std::vector<Eigen::Vector3f> line(points.begin() + 3, points.begin() + 8);
+  const frames::FootprintResult r = frames::computeFootprint(im, config, nullptr, &line);
+  ASSERT_TRUE(r.ok()) << frames::failureName(r.failure);
+  EXPECT_FALSE(r.footprint.lidar_plane);
+  EXPECT_NEAR(r.footprint.distance, median, 1e-4);
+  EXPECT_TRUE(r.footprint.normal.isApprox(Eigen::Vector3d(0, 0, -1), 1e-9));
+}
+
 TEST(Footprint, BadInputGivesAReasonNotACrash) {
   const mesh::RayQuery query(groundPlane());
   const frames::FootprintConfig config;
@@ -310,6 +361,8 @@ TEST(Footprint, WritersRoundTripField_by_field) {
     EXPECT_NEAR(a.distance, b.distance, 1e-6);
     EXPECT_NEAR(a.incidence, b.incidence, 1e-8);
     EXPECT_NEAR(a.resolution, b.resolution, 1e-5);
+    EXPECT_EQ(a.lidar_points, b.lidar_points);
+    EXPECT_EQ(a.lidar_plane, b.lidar_plane);
     EXPECT_EQ(a.defect, b.defect);
     EXPECT_NEAR(a.score, b.score, 1e-6);
     EXPECT_EQ(a.label, b.label);
@@ -379,13 +432,18 @@ class SimulatedFootprints : public ::testing::Test {
     Eigen::Isometry3d earth_T_base;
     Eigen::Isometry3d hull_T_camera;
     Eigen::Vector3d true_hit;  ///< in hull
+    double incidence;          ///< rad, of the centre ray on the true hull
+    sim::Material material;    ///< what the centre ray meets
   };
 
   // Camera poses along the mission, once per `step` s, whose centre ray meets
-  // the hull (not the quay or the water) within 30 m.
-  static std::vector<View> views(double step) {
-    const sim::WaypointTrajectory mission = sim::mavMission(*world_, config_->hull, config_->tank,
-                                                            config_->mission, config_->start_time);
+  // the hull (not the quay or the water) within `range` m; the mission's own
+  // standoff unless one is given.
+  static std::vector<View> views(double step, double standoff = 0.0, double range = 30.0) {
+    sim::MissionConfig m = config_->mission;
+    if (standoff > 0) m.standoff = standoff;
+    const sim::WaypointTrajectory mission =
+        sim::mavMission(*world_, config_->hull, config_->tank, m, config_->start_time);
     const Eigen::Isometry3d hull_T_earth = world_->earth_T_hull.inverse();
     std::vector<View> out;
     for (double t = mission.startTime(); t < mission.endTime(); t += step) {
@@ -395,13 +453,30 @@ class SimulatedFootprints : public ::testing::Test {
       const Eigen::Isometry3d earth_T_camera = v.earth_T_base * config_->mav_T_camera;
       const Eigen::Vector3d ray = earth_T_camera.linear() * Eigen::Vector3d::UnitZ();
       const sim::RayHit hit =
-          caster_->cast(earth_T_camera.translation(), ray, 0.05, 30.0, sim::WaterMode::kStop);
+          caster_->cast(earth_T_camera.translation(), ray, 0.05, range, sim::WaterMode::kStop);
       if (!hit.hit || !hit.on_structure) continue;
       v.hull_T_camera = hull_T_earth * earth_T_camera;
       v.true_hit = hit.local_point;
+      v.incidence = std::acos(std::clamp(-ray.dot(hit.normal), -1.0, 1.0));
+      v.material = hit.material;
       out.push_back(v);
     }
     return out;
+  }
+
+  // The sweep from where the MAV hovers at the view, in `hull` (the caller's transform).
+  static std::vector<Eigen::Vector3f> sweepInHull(const sim::LidarSimulator& lidar, const View& v,
+                                                  uint32_t seed) {
+    const Eigen::Isometry3d earth_T_lidar = v.earth_T_base * config_->mav_T_lidar;
+    const common::PointCloud sweep = lidar.sweep(
+        v.stamp, [&](double) { return earth_T_lidar; }, seed);
+    std::vector<Eigen::Vector3f> points;
+    const Eigen::Isometry3f hull_T_lidar =
+        (world_->earth_T_hull.inverse() * earth_T_lidar).cast<float>();
+    for (size_t i = 0; i < sweep.size(); ++i) {
+      if (sweep.isValid(i)) points.push_back(hull_T_lidar * sweep.points[i]);
+    }
+    return points;
   }
 
   static frames::CameraModel camera() {
@@ -457,7 +532,6 @@ TEST_F(SimulatedFootprints, FromALidarSweepTheyLandWithin10cmOfTheTrueHit) {
   const std::vector<View> all = views(4.0);
   ASSERT_GT(all.size(), 15u);
   const sim::LidarSimulator lidar(*caster_, config_->lidar);
-  const Eigen::Isometry3d hull_T_earth = world_->earth_T_hull.inverse();
   frames::FootprintConfig config;
   config.select_every = 1;
   frames::FootprintPipeline p(config);
@@ -465,15 +539,7 @@ TEST_F(SimulatedFootprints, FromALidarSweepTheyLandWithin10cmOfTheTrueHit) {
   double worst = 0;
   uint32_t seed = 1;
   for (const View& v : all) {
-    // The sweep from where the MAV hovers, in `hull` (the caller's transform).
-    const Eigen::Isometry3d earth_T_lidar = v.earth_T_base * config_->mav_T_lidar;
-    const common::PointCloud sweep = lidar.sweep(
-        v.stamp, [&](double) { return earth_T_lidar; }, seed++);
-    std::vector<Eigen::Vector3f> points;
-    const Eigen::Isometry3f hull_T_lidar = (hull_T_earth * earth_T_lidar).cast<float>();
-    for (size_t i = 0; i < sweep.size(); ++i) {
-      if (sweep.isValid(i)) points.push_back(hull_T_lidar * sweep.points[i]);
-    }
+    const std::vector<Eigen::Vector3f> points = sweepInHull(lidar, v, seed++);
     frames::FootprintImage image;
     image.stamp = v.stamp;
     image.hull_T_camera = v.hull_T_camera;
@@ -497,4 +563,64 @@ TEST_F(SimulatedFootprints, FromALidarSweepTheyLandWithin10cmOfTheTrueHit) {
   EXPECT_EQ(p.counters().with_lidar, placed);
   EXPECT_EQ(p.counters().skipped_no_lidar_points, all.size() - placed);
   RecordProperty("worst_error_mm", static_cast<int>(1000 * worst));
+}
+
+// At every standoff the camera is flown at, 3 m to 20 m: the cone of LiDAR
+// points round the axis widens with range (0.7 m across at 10 m), over the
+// curved and flared parts of the hull too.
+TEST_F(SimulatedFootprints, FromALidarSweepAtEveryStandoffWithin10cmOfTheTrueHit) {
+  const sim::LidarSimulator lidar(*caster_, config_->lidar);
+  frames::FootprintConfig config;
+  uint32_t seed = 100;
+  for (const double standoff : {3.0, 7.0, 12.0, 20.0}) {
+    const std::vector<View> all = views(1.0, standoff, 45.0);
+    ASSERT_GT(all.size(), 8u) << standoff;
+    size_t placed = 0, planes = 0, sampled = 0;
+    double worst = 0, sum = 0;
+    for (const View& v : all) {
+      const std::vector<Eigen::Vector3f> points = sweepInHull(lidar, v, seed++);
+      // Only where the beams sampled the surface round the true hit (within
+      // half the cone's radius): a centre ray that just catches a thin edge
+      // (the deck's, seen edge-on) meets what the beams, 0.7 degrees apart,
+      // miss; they return from what lies beyond.
+      const double radius = 0.5 * std::tan(config.lidar_axis_angle) *
+                            (v.true_hit - v.hull_T_camera.translation()).norm();
+      size_t around = 0;
+      for (const Eigen::Vector3f& p : points)
+        around += (p.cast<double>() - v.true_hit).norm() < radius;
+      if (around < config.lidar_min_points) continue;
+      ++sampled;
+      frames::FootprintImage image;
+      image.stamp = v.stamp;
+      image.hull_T_camera = v.hull_T_camera;
+      image.camera = camera();
+      const frames::FootprintResult r = frames::computeFootprint(image, config, nullptr, &points);
+      if (!r.ok()) {
+        EXPECT_EQ(r.failure, frames::FootprintFailure::kNoLidarPoints) << v.stamp;
+        continue;
+      }
+      ++placed;
+      const frames::Footprint& f = r.footprint;
+      if (f.lidar_plane) ++planes;
+      const double error = (f.hit - v.true_hit).norm();
+      worst = std::max(worst, error);
+      sum += error;
+      EXPECT_LT(error, 0.10) << "standoff " << standoff << " at " << v.stamp << ", " << f.distance
+                             << " m away (truly "
+                             << (v.true_hit - v.hull_T_camera.translation()).norm() << " m at "
+                             << v.incidence << " rad, material " << static_cast<int>(v.material)
+                             << "), " << f.lidar_points << " points, "
+                             << (f.lidar_plane ? "plane" : "median") << ", camera at "
+                             << v.hull_T_camera.translation().transpose();
+    }
+    EXPECT_GT(sampled, all.size() * 9 / 10) << standoff;
+    EXPECT_GT(placed, sampled * 9 / 10) << standoff;
+    EXPECT_GT(planes, placed * 9 / 10) << standoff;
+    std::printf(
+        "standoff %4.1f m: %zu views, %zu sampled, %zu placed, %zu on a plane, mean %.3f m, "
+        "worst %.3f m\n",
+        standoff, all.size(), sampled, placed, planes, placed ? sum / placed : 0.0, worst);
+    RecordProperty("worst_error_mm_at_" + std::to_string(static_cast<int>(standoff)) + "m",
+                   static_cast<int>(1000 * worst));
+  }
 }

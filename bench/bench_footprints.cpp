@@ -36,13 +36,7 @@ int main() {
   const common::TriangleMesh& hull = world.structure.mesh;
   bench::info("coverage_mesh_triangles", static_cast<double>(hull.triangles.size()), "triangles");
 
-  frames::CameraModel camera;
-  camera.width = survey.mav_camera.width;
-  camera.height = survey.mav_camera.height;
-  camera.fx = survey.mav_camera.fx;
-  camera.fy = survey.mav_camera.fy;
-  camera.cx = survey.mav_camera.cx;
-  camera.cy = survey.mav_camera.cy;
+  const frames::CameraModel camera = survey.mav_camera.model();
 
   frames::CoverageConfig config;
   config.threads = 2;

@@ -38,12 +38,7 @@ int main() {
     camera_config.cy = 0.5 * (size.height - 1);
     camera_config.threads = 2;
     const sim::CameraRenderer renderer(caster, camera_config);
-    frames::CameraModel camera;
-    camera.width = size.width;
-    camera.height = size.height;
-    camera.fx = camera.fy = size.focal;
-    camera.cx = camera_config.cx;
-    camera.cy = camera_config.cy;
+    const frames::CameraModel camera = camera_config.model();
     std::vector<double> times;
     for (double distance : {2.0, 4.0, 8.0}) {
       const Eigen::Vector3d eye =

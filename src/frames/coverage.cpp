@@ -12,6 +12,7 @@
 #include "hull_modelling/common/cell_key.h"
 #include "hull_modelling/common/json.h"
 #include "hull_modelling/common/ply_io.h"
+#include "hull_modelling/common/trajectory.h"
 #include "hull_modelling/frames/footprints.h"
 #include "hull_modelling/mesh/colour.h"
 #include "hull_modelling/mesh/ray_query.h"
@@ -110,17 +111,6 @@ ImageRegion imageRegion(const CameraModel& c) {
   // A polygon too bent for an inner rectangle: every point takes the polygon test.
   if (!(r.iumin < r.iumax && r.ivmin < r.ivmax)) r.iumin = r.iumax = r.ivmin = r.ivmax = NAN;
   return r;
-}
-
-bool validPose(const Eigen::Isometry3d& pose) {
-  if (!pose.matrix().allFinite()) return false;
-  const Eigen::Matrix3d r = pose.linear();
-  return (r.transpose() * r - Eigen::Matrix3d::Identity()).norm() < 1e-6 && r.determinant() > 0;
-}
-
-bool validCamera(const CameraModel& c) {
-  return c.width > 0 && c.height > 0 && c.fx > 0 && c.fy > 0 && std::isfinite(c.fx) &&
-         std::isfinite(c.fy) && std::isfinite(c.cx) && std::isfinite(c.cy);
 }
 
 /// What one thread accumulates.
@@ -260,7 +250,7 @@ CoverageResult CoverageMap::compute(const std::vector<CoverageView>& views) cons
     std::vector<uint8_t> blocked;
     for (size_t vi; (vi = next.fetch_add(1)) < views.size();) {
       const CoverageView& view = views[vi];
-      if (!validPose(view.hull_T_camera) || !validCamera(view.camera)) {
+      if (!common::isRigid(view.hull_T_camera) || !view.camera.valid()) {
         ++a.skipped;
         continue;
       }

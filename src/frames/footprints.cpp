@@ -12,6 +12,7 @@
 #include "hull_modelling/common/atomic_file.h"
 #include "hull_modelling/common/error.h"
 #include "hull_modelling/common/json.h"
+#include "hull_modelling/common/trajectory.h"
 #include "hull_modelling/mesh/ray_query.h"
 
 namespace hull_modelling {
@@ -90,17 +91,6 @@ std::array<Eigen::Vector3d, 5> centreAndCornerRays(const CameraModel& camera) {
 }
 
 namespace {
-
-bool validPose(const Eigen::Isometry3d& pose) {
-  if (!pose.matrix().allFinite()) return false;
-  const Eigen::Matrix3d r = pose.linear();
-  return (r.transpose() * r - Eigen::Matrix3d::Identity()).norm() < 1e-6 && r.determinant() > 0;
-}
-
-bool validCamera(const CameraModel& c) {
-  return c.width > 0 && c.height > 0 && c.fx > 0 && c.fy > 0 && std::isfinite(c.fx) &&
-         std::isfinite(c.fy) && std::isfinite(c.cx) && std::isfinite(c.cy);
-}
 
 /// Depth and normal along the axis from the LiDAR points near it.
 struct LidarDepth {
@@ -283,11 +273,11 @@ FootprintResult computeFootprint(const FootprintImage& image, const FootprintCon
   const Eigen::Vector3d nan = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
   f.outline.fill(nan);
   f.corner_source.fill(CornerSource::kNone);
-  if (!std::isfinite(image.stamp) || !validPose(image.hull_T_camera)) {
+  if (!std::isfinite(image.stamp) || !common::isRigid(image.hull_T_camera)) {
     result.failure = FootprintFailure::kBadPose;
     return result;
   }
-  if (!validCamera(image.camera)) {
+  if (!image.camera.valid()) {
     result.failure = FootprintFailure::kBadCamera;
     return result;
   }

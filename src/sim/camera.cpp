@@ -397,6 +397,17 @@ CameraIntrinsics CameraConfig::intrinsics() const {
   return in;
 }
 
+frames::CameraModel CameraConfig::model() const {
+  frames::CameraModel m;
+  m.width = static_cast<uint32_t>(width);
+  m.height = static_cast<uint32_t>(height);
+  m.fx = fx;
+  m.fy = fy;
+  m.cx = cx;
+  m.cy = cy;
+  return m;
+}
+
 double CameraConfig::horizontalFov() const { return 2.0 * std::atan2(0.5 * width, fx); }
 
 MarkerPattern::MarkerPattern(const Marker& marker) {

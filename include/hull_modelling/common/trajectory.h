@@ -22,6 +22,13 @@ struct StampedPose {
 /// Linear interpolation of the translation and slerp of the rotation; s in [0, 1].
 StampedPose interpolate(const StampedPose& a, const StampedPose& b, double s);
 
+/// A finite pose whose linear part is a rotation (within 1e-6).
+inline bool isRigid(const Eigen::Isometry3d& pose) {
+  if (!pose.matrix().allFinite()) return false;
+  const Eigen::Matrix3d r = pose.linear();
+  return (r.transpose() * r - Eigen::Matrix3d::Identity()).norm() < 1e-6 && r.determinant() > 0;
+}
+
 /// Poses ordered by time.
 class Trajectory {
  public:

@@ -3,6 +3,7 @@
 // A calibrated camera as sensor_msgs/CameraInfo describes it, and the grey
 // images the marker detector works on.
 
+#include <cmath>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -37,6 +38,11 @@ struct CameraModel {
 
   /// The undistorted image points of raw image points (the same K, no distortion).
   std::vector<Eigen::Vector2d> undistort(const std::vector<Eigen::Vector2d>& raw) const;
+  /// A size, finite positive focal lengths and a finite principal point.
+  bool valid() const {
+    return width > 0 && height > 0 && fx > 0 && fy > 0 && std::isfinite(fx) && std::isfinite(fy) &&
+           std::isfinite(cx) && std::isfinite(cy);
+  }
   /// Image point of a point in the optical frame (z forward), without distortion.
   Eigen::Vector2d project(const Eigen::Vector3d& point) const {
     return {fx * point.x() / point.z() + cx, fy * point.y() / point.z() + cy};

@@ -44,17 +44,7 @@ class AuvRecording : public SurveySink {
   const SurveyConfig& config() const { return config_; }
 
   /// The AUV camera's model (the simulator renders without lens distortion).
-  frames::CameraModel cameraModel() const {
-    const CameraIntrinsics in = config_.auv_camera.intrinsics();
-    frames::CameraModel m;
-    m.width = in.width;
-    m.height = in.height;
-    m.fx = in.k[0];
-    m.fy = in.k[4];
-    m.cx = in.k[2];
-    m.cy = in.k[5];
-    return m;
-  }
+  frames::CameraModel cameraModel() const { return config_.auv_camera.model(); }
 
   /// An image as the odometry reads it (mono8).
   static frames::GrayImage gray(const CameraImage& image) {

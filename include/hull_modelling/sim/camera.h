@@ -10,6 +10,7 @@
 
 #include <Eigen/Geometry>
 
+#include "hull_modelling/frames/camera_model.h"
 #include "hull_modelling/sim/ray_caster.h"
 #include "hull_modelling/sim/world.h"
 
@@ -69,6 +70,8 @@ struct CameraConfig {
 
   /// K, D, R, P for sensor_msgs/CameraInfo.
   CameraIntrinsics intrinsics() const;
+  /// The camera as the core's pipelines take it (no lens distortion).
+  frames::CameraModel model() const;
   /// Horizontal field of view, rad.
   double horizontalFov() const;
 };

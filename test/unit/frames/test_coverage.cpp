@@ -260,13 +260,7 @@ TEST(Coverage, AgreesWithABruteForceCountOnTheSimulatedHull) {
   const sim::SurveyConfig survey;
   const sim::World world = sim::makeWorld(survey);
   const common::TriangleMesh& hull = world.structure.mesh;
-  frames::CameraModel camera;
-  camera.width = survey.mav_camera.width;
-  camera.height = survey.mav_camera.height;
-  camera.fx = survey.mav_camera.fx;
-  camera.fy = survey.mav_camera.fy;
-  camera.cx = survey.mav_camera.cx;
-  camera.cy = survey.mav_camera.cy;
+  const frames::CameraModel camera = survey.mav_camera.model();
   const sim::WaypointTrajectory mission =
       sim::mavMission(world, survey.hull, survey.tank, survey.mission, survey.start_time);
   const Eigen::Isometry3d hull_T_earth = world.earth_T_hull.inverse();

@@ -479,17 +479,7 @@ class SimulatedFootprints : public ::testing::Test {
     return points;
   }
 
-  static frames::CameraModel camera() {
-    const sim::CameraConfig c = config_->mav_camera;
-    frames::CameraModel m;
-    m.width = c.width;
-    m.height = c.height;
-    m.fx = c.fx;
-    m.fy = c.fy;
-    m.cx = c.cx;
-    m.cy = c.cy;
-    return m;
-  }
+  static frames::CameraModel camera() { return config_->mav_camera.model(); }
 
   static sim::SurveyConfig* config_;
   static sim::World* world_;

@@ -22,13 +22,6 @@ MarkerFrameConfig referenceOnly(const sim::World& world) {
   return c;
 }
 
-CameraModel cameraOf(const sim::CameraConfig& c) {
-  CameraModel m = test::pinhole(c.width, c.height, c.fx);
-  m.cx = c.cx;
-  m.cy = c.cy;
-  return m;
-}
-
 struct ViewResult {
   BundlePose pose;
   Eigen::Isometry3d truth;  // camera_T_hull
@@ -55,7 +48,7 @@ ViewResult simulatedView(const sim::World& world, const sim::RayCaster& caster,
   gray.height = image.height;
   gray.data = image.data;
   ViewResult r;
-  r.pose = pipeline.processImage(0.0, gray, cameraOf(config), nullptr).pose;
+  r.pose = pipeline.processImage(0.0, gray, config.model(), nullptr).pose;
   r.truth = earth_T_camera.inverse() * world.earth_T_hull;
   return r;
 }

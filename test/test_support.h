@@ -7,6 +7,7 @@
 #include <sys/stat.h>
 #include <sys/wait.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -53,6 +54,14 @@ inline void writeText(const std::string& path, const std::string& text) {
 inline std::string readText(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+}
+
+/// The number after the first `"key": ` at or after `from` in a JSON text; NaN
+/// without one.
+inline double jsonNumber(const std::string& json, const std::string& key, size_t from = 0) {
+  const size_t at = json.find("\"" + key + "\": ", from);
+  return at == std::string::npos ? std::nan("")
+                                 : std::strtod(json.c_str() + at + key.size() + 4, nullptr);
 }
 
 /// Path of a file in the shared recordings (HULL_MODELLING_DATA overrides the

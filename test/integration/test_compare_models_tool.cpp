@@ -52,17 +52,8 @@ Eigen::Vector3d jsonVector(const std::string& json, const std::string& object,
 
 /// The number after `"key": ` following `"object"` in a JSON text.
 double jsonNumber(const std::string& json, const std::string& object, const std::string& key) {
-  size_t at = json.find("\"" + object + "\"");
-  if (at == std::string::npos) return NAN;
-  at = json.find("\"" + key + "\": ", at);
-  if (at == std::string::npos) return NAN;
-  return std::strtod(json.c_str() + at + key.size() + 4, nullptr);
-}
-
-/// The number after the first `"key": ` in a JSON text.
-double jsonValue(const std::string& json, const std::string& key) {
-  const size_t at = json.find("\"" + key + "\": ");
-  return at == std::string::npos ? NAN : std::strtod(json.c_str() + at + key.size() + 4, nullptr);
+  const size_t at = json.find("\"" + object + "\"");
+  return at == std::string::npos ? NAN : test::jsonNumber(json, key, at);
 }
 
 size_t lineCount(const std::string& text) {
@@ -153,7 +144,7 @@ TEST_F(CompareModelsTool, ReadsAPcdReferenceAndCrops) {
   const Eigen::Vector3d hi = jsonVector(json, "region", "max");
   EXPECT_GE(lo.x(), -10.0);
   EXPECT_LE(hi.x(), 10.0);
-  EXPECT_LT(jsonValue(json, "compared_points"), jsonValue(json, "reference_points"));
+  EXPECT_LT(test::jsonNumber(json, "compared_points"), test::jsonNumber(json, "reference_points"));
   const Eigen::Vector3d t = jsonVector(json, "model_T_reference", "translation");
   EXPECT_LT((t - truth_.translation()).norm(), 0.01) << t.transpose();
 }

@@ -140,12 +140,6 @@ Replay readSurvey(const std::string& bag_path, const std::string& truth_path) {
   return r;
 }
 
-double number(const std::string& json, const std::string& key) {
-  const size_t at = json.find("\"" + key + "\": ");
-  return at == std::string::npos ? std::nan("")
-                                 : std::strtod(json.c_str() + at + key.size() + 4, nullptr);
-}
-
 class ImageFootprintsNode : public ::testing::Test {
  protected:
   static void SetUpTestSuite() { setup_.run(setUpSuite); }
@@ -477,7 +471,7 @@ TEST_F(ImageFootprintsNode, SaveWritesTheFootprintsOnTheTrueHullTheImagesAndTheC
   EXPECT_NE(json.find("\"footprints\": 4"), std::string::npos);
 
   const std::string cj = test::readText(out.file("run1/coverage.json"));
-  const double saved_share = number(cj, "covered_share");
+  const double saved_share = test::jsonNumber(cj, "covered_share");
   EXPECT_NEAR(saved_share, share, 1e-6);
   EXPECT_GT(share, 0.0);
   EXPECT_LT(share, 1.0);

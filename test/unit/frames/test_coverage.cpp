@@ -238,9 +238,9 @@ TEST(Coverage, PlyAndJsonWritersHoldTheResult) {
   frames::writeCoverageJson(dir.file("coverage.json"), r, config);
   const std::string json = test::readText(dir.file("coverage.json"));
   auto number = [&](const std::string& key) {
-    const size_t at = json.find("\"" + key + "\": ");
-    EXPECT_NE(at, std::string::npos) << key;
-    return at == std::string::npos ? NAN : std::strtod(json.c_str() + at + key.size() + 4, nullptr);
+    const double v = test::jsonNumber(json, key);
+    EXPECT_FALSE(std::isnan(v)) << key;
+    return v;
   };
   EXPECT_NEAR(number("covered_share"), r.coveredShare(), 1e-8);
   EXPECT_NEAR(number("covered_area"), r.covered_area, 1e-6);
